@@ -1,0 +1,1 @@
+"""TTC-X controllers: per-camera policies (baselines now, PiCOL with issue 5)."""

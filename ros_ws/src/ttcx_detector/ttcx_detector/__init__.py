@@ -1,0 +1,1 @@
+"""TTC-X camera detector: frame sources and frame checks now; counting arrives with issue 6."""

@@ -1,0 +1,109 @@
+"""Fusion of partial observations with a forecast, and observation validation (no rclpy).
+
+The paper's fused state is s^f = s^c + s_hat * (1 - a): the observed value where a camera covers
+the link (a = 1), the forecast elsewhere.
+"""
+
+from collections import Counter
+from dataclasses import dataclass
+from typing import Dict, Mapping, Optional, Sequence, Tuple
+
+import numpy as np
+
+OBSERVED, PREDICTED, FUSED, UNKNOWN = 0, 1, 2, 3  # LinkState.STATUS_* values
+
+
+def fuse(observed: np.ndarray, mask: np.ndarray, forecast: np.ndarray) -> Tuple[np.ndarray,
+                                                                               np.ndarray]:
+    """s^f = s^c + s_hat * (1 - a).
+
+    :param observed: [links] observed values s^c (anything where ``mask`` is 0)
+    :param mask: [links] joint action a (1 = observed this step)
+    :param forecast: [links] forecast s_hat; NaN where nothing is known
+    :return: (fused [links], statuses [links] of OBSERVED / PREDICTED / UNKNOWN)
+    """
+    a = np.asarray(mask, dtype=bool)
+    sc = np.where(a, np.asarray(observed, dtype=np.float64), 0.0)
+    fused = sc + np.where(a, 0.0, np.asarray(forecast, dtype=np.float64))
+    status = np.where(a, OBSERVED, np.where(np.isfinite(fused), PREDICTED, UNKNOWN))
+    return fused, status.astype(np.uint8)
+
+
+class PersistenceForecaster:
+    """The persistence baseline: every future step equals the last known value of the link."""
+
+    name = 'persistence'
+
+    def __init__(self, num_links: int):
+        self.last = np.full(num_links, np.nan)
+        self.history_steps = 0
+
+    def update(self, fused: np.ndarray) -> None:
+        self.last = np.where(np.isfinite(fused), fused, self.last)
+        self.history_steps += 1
+
+    def forecast(self, horizon: int) -> np.ndarray:
+        """:return: [horizon, links] forecast volumes."""
+        return np.tile(self.last, (horizon, 1))
+
+
+@dataclass
+class Observation:
+    """One validated observation, as plain types."""
+
+    camera_id: str
+    step: int
+    slewing: bool
+    volumes: Dict[int, float]  # link index -> veh/h
+    speeds: Dict[int, float]  # link index -> m/s (NaN allowed: no vehicle seen)
+
+
+class ObservationValidator:
+    """Rejects malformed observations before they enter the history; counts rejections by cause."""
+
+    def __init__(self, link_ids: Sequence[str]):
+        self.index = {lid: i for i, lid in enumerate(link_ids)}
+        self.rejected = Counter()
+
+    def check(self, camera_id: str, step: int, slewing: bool, link_ids: Sequence[str],
+              volumes: Sequence[float], speeds: Sequence[float],
+              counts: Sequence[int]) -> Tuple[Optional[Observation], Optional[str]]:
+        """:return: (observation, None) when valid, else (None, cause)."""
+        cause = self._cause(link_ids, volumes, speeds, counts)
+        if cause is not None:
+            self.rejected[cause] += 1
+            return None, cause
+        return Observation(camera_id, step, slewing,
+                           {self.index[lid]: float(v) for lid, v in zip(link_ids, volumes)},
+                           {self.index[lid]: float(s) for lid, s in zip(link_ids, speeds)}), None
+
+    def _cause(self, link_ids, volumes, speeds, counts) -> Optional[str]:
+        n = len(link_ids)
+        if not (len(volumes) == n and len(speeds) == n and len(counts) == n):
+            return 'array length mismatch'
+        if len(set(link_ids)) != n:
+            return 'duplicate link id'
+        if any(lid not in self.index for lid in link_ids):
+            return 'unknown link id'
+        v = np.asarray(volumes, dtype=np.float64)
+        if not np.all(np.isfinite(v)):
+            return 'non-finite volume'
+        if np.any(v < 0):
+            return 'negative volume'
+        s = np.asarray(speeds, dtype=np.float64)
+        if np.any(np.isinf(s)) or np.any(s[np.isfinite(s)] < 0):
+            return 'invalid speed'
+        return None
+
+
+def joint_observation(num_links: int, observations: Mapping[str, Observation]):
+    """Combine the step's observations: :return: (values [links], mask [links])."""
+    values = np.zeros(num_links)
+    mask = np.zeros(num_links, dtype=bool)
+    for obs in observations.values():
+        if obs.slewing:
+            continue
+        for i, v in obs.volumes.items():
+            values[i] = v
+            mask[i] = True
+    return values, mask

@@ -1,0 +1,101 @@
+"""Predictor node: each control step fuses the cameras' observations with the forecast
+(s^f = s^c + s_hat * (1 - a)) and publishes the fused LinkState; every ``forecast_every`` steps it
+publishes a K-step LinkForecast.
+
+Now forecasts with the persistence baseline; the STGP model arrives with issue 4 behind the same
+forecaster interface. The node only converts messages; the algorithms are ``ttcx_predictor.fusion``.
+"""
+
+import sys
+
+import numpy as np
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.node import Node
+from ttcx_msgs.msg import CameraObservation, LinkForecast, LinkState, NetworkDescription
+from ttcx_sim_bridge import ros_io
+from ttcx_sim_bridge.network_msgs import network_from_msg
+
+from .fusion import fuse, joint_observation, ObservationValidator, PersistenceForecaster
+
+
+class Predictor(Node):
+
+    def __init__(self):
+        super().__init__('predictor')
+        self.declare_parameter('horizon', 12, ParameterDescriptor(description='forecast steps K'))
+        self.declare_parameter('forecast_every', 5, ParameterDescriptor(
+            description='control steps per predictor cycle (paper: 5)'))
+        self.declare_parameter('step_s', 0.0, ParameterDescriptor(
+            description='control period [s]; 0 takes the network step'))
+        self.horizon = int(self.get_parameter('horizon').value)
+        self.every = int(self.get_parameter('forecast_every').value)
+        if self.horizon < 1 or self.every < 1:
+            self.get_logger().fatal('horizon and forecast_every must be >= 1')
+            raise SystemExit(2)
+        self.net = None
+        self.pending = {}
+        self.step = 0
+        self.logged_causes = set()
+        self.pub_state = self.create_publisher(LinkState, ros_io.TOPIC_FUSED_STATE, ros_io.QOS_STEP)
+        self.pub_fc = self.create_publisher(LinkForecast, ros_io.TOPIC_FORECAST, ros_io.QOS_STEP)
+        self.create_subscription(NetworkDescription, ros_io.TOPIC_NETWORK, self.on_network,
+                                 ros_io.QOS_LATCHED)
+        self.create_subscription(CameraObservation, ros_io.TOPIC_OBSERVATIONS, self.on_observation,
+                                 ros_io.QOS_STEP)
+
+    def on_network(self, msg):
+        if self.net is not None:
+            return
+        try:
+            self.net = network_from_msg(msg)
+        except ValueError as e:
+            self.get_logger().fatal(f'bad network description: {e}')
+            raise SystemExit(2) from e
+        self.validator = ObservationValidator(self.net.link_ids)
+        self.model = PersistenceForecaster(len(self.net.links))
+        self.forecast = np.full(len(self.net.links), np.nan)
+        self.create_timer(self.get_parameter('step_s').value or self.net.step_s, self.on_step)
+        self.get_logger().info(f'network {self.net.name!r}: {len(self.net.links)} links; '
+                               f'forecaster {self.model.name}, K={self.horizon}')
+
+    def on_observation(self, msg: CameraObservation):
+        if self.net is None:
+            return
+        obs, cause = self.validator.check(msg.camera_id, msg.step, msg.slewing, msg.link_ids,
+                                          msg.volumes, msg.speeds, msg.counts)
+        if obs is None:
+            if cause not in self.logged_causes:  # once per cause; the counter keeps the rest
+                self.logged_causes.add(cause)
+                self.get_logger().warn(f'rejected observation from camera {msg.camera_id!r}: '
+                                       f'{cause} (further rejections are only counted)')
+            return
+        self.pending[obs.camera_id] = obs
+
+    def on_step(self):
+        n = len(self.net.links)
+        values, mask = joint_observation(n, self.pending)
+        self.pending = {}
+        fused, status = fuse(values, mask, self.forecast)
+        self.model.update(fused)
+        warm = self.model.history_steps < self.horizon
+        stamp = self.get_clock().now().to_msg()
+        state = LinkState(step=self.step, interval_s=float(self.net.step_s), ground_truth=False,
+                          warmup=warm, link_ids=list(self.net.link_ids),
+                          volumes=fused.tolist(), speeds=[float('nan')] * n,
+                          travel_times=[float('nan')] * n, statuses=status.tolist())
+        state.header.stamp = stamp
+        self.pub_state.publish(state)
+        if self.step % self.every == 0:
+            fc = self.model.forecast(self.horizon)
+            self.forecast = fc[0]
+            msg = LinkForecast(step=self.step, forecast_step_s=float(self.net.step_s * self.every),
+                               horizon=self.horizon, history_steps=self.model.history_steps,
+                               warmup=warm, model=self.model.name, link_ids=list(self.net.link_ids),
+                               volumes=fc.ravel().tolist())
+            msg.header.stamp = stamp
+            self.pub_fc.publish(msg)
+        self.step += 1
+
+
+def main(args=None):
+    sys.exit(ros_io.run(Predictor, args))

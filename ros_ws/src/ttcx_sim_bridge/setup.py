@@ -1,0 +1,39 @@
+from glob import glob
+import os
+
+from setuptools import setup
+
+package_name = 'ttcx_sim_bridge'
+
+
+def tree(folder):
+    """data_files entries installing folder/** under share/<package>/folder."""
+    out = {}
+    for path in glob(os.path.join(folder, '**', '*'), recursive=True):
+        if os.path.isfile(path):
+            out.setdefault(os.path.join('share', package_name, os.path.dirname(path)), []).append(path)
+    return sorted(out.items())
+
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=[package_name],
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/config', glob('config/*.yaml')),
+        ('share/' + package_name + '/launch', glob('launch/*.launch.py')),
+    ] + tree('scenarios'),
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='TTC-X developers',
+    maintainer_email='ttcx-dev@ttcx.org',
+    description='TTC-X simulator bridge: scenario networks, the network server and the SUMO digital twin.',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            'network_node = ttcx_sim_bridge.network_node:main',
+        ],
+    },
+)

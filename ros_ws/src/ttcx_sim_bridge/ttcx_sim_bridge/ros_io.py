@@ -1,0 +1,66 @@
+"""ROS conventions shared by every TTC-X node: topic and service names, QoS, ``main()``.
+
+This is the one module of the graph's common code that imports rclpy; cores never import it.
+"""
+
+import sys
+from typing import Callable
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+NS = '/ttcx'
+TOPIC_NETWORK = f'{NS}/network'  # ttcx_msgs/NetworkDescription, latched
+TOPIC_OBSERVATIONS = f'{NS}/observations'  # ttcx_msgs/CameraObservation, every camera/sensor
+TOPIC_GROUND_TRUTH = f'{NS}/ground_truth'  # ttcx_msgs/LinkState, simulator truth (evaluation)
+TOPIC_FUSED_STATE = f'{NS}/fused_state'  # ttcx_msgs/LinkState, predictor's fusion
+TOPIC_FORECAST = f'{NS}/forecast'  # ttcx_msgs/LinkForecast
+TOPIC_CAMERA_ACTIONS = f'{NS}/camera_actions'  # ttcx_msgs/CameraAction, every controller
+TOPIC_CAMERA_STATES = f'{NS}/camera_states'  # ttcx_msgs/CameraState, every camera
+TOPIC_ROUTE = f'{NS}/route'  # ttcx_msgs/RouteRecommendation
+SRV_SET_TILT = f'{NS}/set_tilt'  # ttcx_msgs/SetTilt
+SRV_PLAN_ROUTE = f'{NS}/plan_route'  # ttcx_msgs/PlanRoute
+SRV_INJECT_INCIDENT = f'{NS}/inject_incident'  # ttcx_msgs/InjectIncident
+SRV_GET_NETWORK = f'{NS}/get_network'  # ttcx_msgs/GetNetwork
+
+# Things a late joiner needs (the network description): reliable + transient local.
+QOS_LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                         history=HistoryPolicy.KEEP_LAST)
+# Per-step streams that feed the learning loop: reliable, deep enough for a burst of 100 cameras.
+QOS_STEP = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
+
+
+def run(make_node: Callable[[], Node], args=None, threads: int = 1) -> int:
+    """Jazzy-style main: init, spin until Ctrl-C or external shutdown, clean up.
+
+    A node that raises ``SystemExit`` from a callback ends the process with that code (e.g. a
+    finished simulation); an exception during construction is printed and gives exit code 1.
+    """
+    rclpy.init(args=args)
+    code = 0
+    node = None
+    try:
+        node = make_node()
+        if threads > 1:
+            executor = MultiThreadedExecutor(num_threads=threads)
+            executor.add_node(node)
+            executor.spin()
+        else:
+            rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except SystemExit as e:
+        code = e.code if isinstance(e.code, int) else (0 if e.code is None else 1)
+    except Exception as e:  # noqa: BLE001 - report the cause once, exit non-zero
+        name = node.get_name() if node is not None else getattr(make_node, '__name__', 'node')
+        print(f'[{name}] fatal: {type(e).__name__}: {e}', file=sys.stderr, flush=True)
+        code = 1
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
