@@ -97,7 +97,7 @@ WS_HASH=$( (cd "$WS/src" && find . -type f ! -path '*/__pycache__/*' ! -name '*.
                               *) sha256sum "$f";; esac
                done; echo "$REQ_HASH") | sha256sum | cut -d' ' -f1)
 WS_STAMP=$WS/install/.ttcx-ws-stamp
-if [ "$FORCE" = 1 ] || [ ! -f "$WS_STAMP" ] || [ "$(cat "$WS_STAMP")" != "$WS_HASH" ]; then
+build_ws() {
   rm -f "$WS_STAMP"
   say "building ros_ws with colcon (log: $WS/log/latest_build)"
   (
@@ -118,27 +118,43 @@ if [ "$FORCE" = 1 ] || [ ! -f "$WS_STAMP" ] || [ "$(cat "$WS_STAMP")" != "$WS_HA
     touch "$WS/build/.ttcx-ok"
   ) || die "colcon build failed (full log: $WS/build.log); fix the cause and re-run scripts/setup.sh"
   echo "$WS_HASH" > "$WS_STAMP"
+}
+if [ "$FORCE" = 1 ] || [ ! -f "$WS_STAMP" ] || [ "$(cat "$WS_STAMP")" != "$WS_HASH" ]; then
+  build_ws
 else
   say "workspace up to date"
 fi
 
-# --- 3. health check ----------------------------------------------------------------------------
-(
-  set +u
-  # shellcheck disable=SC1091
-  . "$ROOT/scripts/env.sh"
-  python - <<'PY'
+# --- 3. health check (a fresh environment: nothing inherited may mask a broken install) ------
+health() {
+  (
+    set +u
+    unset PYTHONPATH AMENT_PREFIX_PATH CMAKE_PREFIX_PATH COLCON_PREFIX_PATH VIRTUAL_ENV \
+      _ROS_WHEELS_BOOTSTRAP_COMPLETE  # the wheels' .pth re-execs python once to set LD_LIBRARY_PATH
+    # shellcheck disable=SC1091
+    . "$ROOT/scripts/env.sh"
+    python - <<'PY'
 import importlib, sys
 bad = []
-for m in ('rclpy', 'ttcx_msgs.msg', 'ttcx_msgs.srv', 'ttcx_sim_bridge', 'ttcx_predictor',
-          'ttcx_controller', 'ttcx_detector', 'numpy', 'yaml'):
+for m in ('rclpy', 'ttcx_msgs.msg', 'ttcx_msgs.srv', 'ttcx_sim_bridge.network_node',
+          'ttcx_predictor.predictor_node', 'ttcx_controller.controller_node',
+          'ttcx_detector.detector_node', 'numpy', 'yaml', 'torch', 'libsumo', 'cv2'):
     try:
         importlib.import_module(m)
-    except Exception as e:  # noqa: BLE001 - report every failure, then stop
-        bad.append(f'{m}: {e}')
+    except Exception as e:  # noqa: BLE001 - report every failure
+        bad.append(f'{m}: {type(e).__name__}: {e}')
 if bad:
     print('[setup] health check failed:\n  ' + '\n  '.join(bad), file=sys.stderr)
     sys.exit(1)
 PY
-) || die "the install is incomplete; re-run 'scripts/setup.sh --force'"
+  )
+}
+if ! health; then
+  # a damaged install tree (interrupted build, deleted files): rebuild the workspace once
+  say "the workspace install is damaged: rebuilding it"
+  rm -rf "$WS/build" "$WS/install"
+  build_ws
+  health || die "the install is still broken after a rebuild; run 'scripts/setup.sh --force' \
+(reinstalls the venv too) and if that fails, report the lines above"
+fi
 say "ready in $(( $(date +%s) - T0 )) s   (use it: . scripts/env.sh)"

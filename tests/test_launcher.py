@@ -1,0 +1,99 @@
+"""The script launcher: a 2-node graph as separate processes over DDS, a killed node detected
+(or respawned), a clean SIGINT shutdown, and bad graphs rejected before anything starts."""
+
+import os
+import re
+import signal
+import sys
+
+from conftest import ROOT
+
+LAUNCH = [sys.executable, str(ROOT / 'scripts/ttcx_launch.py')]
+GRAPH = str(ROOT / 'tests/graphs/two_nodes.yaml')
+
+
+def pid_of(out, node):
+    line = out.wait_for(f'started {node} (pid', timeout=20)
+    return int(re.search(r'pid (\d+)', line).group(1))
+
+
+def start_graph(spawn, env, tmp_path, *extra):
+    proc, out = spawn(LAUNCH + [GRAPH, '--log-dir', str(tmp_path / 'run'), *extra], env)
+    # the controller only reports its camera after the network arrived from the other process
+    out.wait_for('[network] [INFO]', timeout=30)
+    out.wait_for('[controller_1] [INFO]', timeout=30)
+    out.wait_for('camera 1 at node 1: policy round_robin', timeout=30)
+    return proc, out
+
+
+def test_two_nodes_talk_and_stop_cleanly_on_sigint(spawn, ros_env, tmp_path):
+    proc, out = start_graph(spawn, ros_env, tmp_path)
+    assert f'ROS_DOMAIN_ID={ros_env["ROS_DOMAIN_ID"]}' in out.wait_for('graph ')
+    os.killpg(proc.pid, signal.SIGINT)  # like Ctrl-C in a terminal: the launcher's group only
+    assert proc.wait(timeout=30) == 0, out.text()
+    text = out.text()
+    assert 'shutting down: SIGINT received' in text
+    assert 'network=exit code 0' in text and 'controller_1=exit code 0' in text, text
+    # per-node logs were kept
+    assert 'policy round_robin' in (tmp_path / 'run/logs/controller_1.log').read_text()
+
+
+def test_a_killed_node_is_detected_and_the_graph_exits_nonzero(spawn, ros_env, tmp_path):
+    proc, out = start_graph(spawn, ros_env, tmp_path)
+    os.kill(pid_of(out, 'controller_1'), signal.SIGKILL)
+    assert proc.wait(timeout=30) == 1, out.text()
+    text = out.text()
+    assert 'controller_1 died unexpectedly (killed by SIGKILL)' in text
+    assert 'network=exit code 0' in text  # the rest was shut down cleanly
+
+
+def test_a_killed_node_is_respawned_with_respawn(spawn, ros_env, tmp_path):
+    proc, out = start_graph(spawn, ros_env, tmp_path, '--respawn')
+    first = pid_of(out, 'controller_1')
+    os.kill(first, signal.SIGKILL)
+    out.wait_for('respawn 1/5', timeout=20)
+    second = int(re.search(r'pid (\d+)', out.wait_for('started controller_1 (pid', count=2)).group(1))
+    assert second != first
+    out.wait_for('camera 1 at node 1: policy round_robin', timeout=30, count=2)
+    proc.send_signal(signal.SIGINT)
+    assert proc.wait(timeout=30) == 0, out.text()
+    assert 'controller_1=exit code 0 (respawned 1x)' in out.text()
+
+
+def run_and_fail(spawn, env, *args):
+    proc, out = spawn(LAUNCH + list(args), env)
+    assert proc.wait(timeout=30) == 2
+    text = out.text()
+    assert 'started' not in text, 'nothing may start when the graph is wrong'
+    return text
+
+
+def test_unknown_node_and_missing_params_file_are_rejected_before_starting(spawn, ros_env,
+                                                                          tmp_path):
+    text = run_and_fail(spawn, ros_env, GRAPH, '--only', 'network,controller_9')
+    assert "--only: unknown node 'controller_9' (nodes: network, controller_1)" in text
+    text = run_and_fail(spawn, ros_env, GRAPH, '--set', 'ghost.seed=1')
+    assert "unknown node 'ghost'" in text
+    text = run_and_fail(spawn, ros_env, GRAPH, '--params-file', f'network={tmp_path}/nope.yaml')
+    assert 'parameters file' in text and 'nope.yaml' in text and 'not found' in text
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text(open(GRAPH).read().replace('executable: controller_node',
+                                              'executable: controler_node'))
+    text = run_and_fail(spawn, ros_env, str(bad))
+    assert "package 'ttcx_controller' has no executable 'controler_node'" in text
+    assert 'controller_node' in text  # and it says what exists
+    missing = tmp_path / 'missing_params.yaml'
+    missing.write_text(open(GRAPH).read().replace('ttcx_controller/controller.yaml',
+                                                  'ttcx_controller/nothere.yaml'))
+    text = run_and_fail(spawn, ros_env, str(missing))
+    assert "parameters file 'ttcx_controller/nothere.yaml' not found" in text
+
+
+def test_dry_run_prints_commands_with_isolated_parameters(spawn, ros_env, tmp_path):
+    proc, out = spawn(LAUNCH + [GRAPH, '--dry-run', '--log-dir', str(tmp_path),
+                                '--set', 'controller_1.camera_id=1'], ros_env)
+    assert proc.wait(timeout=30) == 0
+    text = out.text()
+    assert '__node:=controller_1' in text and '__node:=network' in text
+    params = (tmp_path / 'params/controller_1.yaml').read_text()
+    assert "camera_id: '1'" in params  # stays a string even though 1 parses as an integer
