@@ -18,16 +18,17 @@ arguments (nothing was started).
 Graph file::
 
     name: flatbush
-    scenario: flatbush            # ${scenario} in parameters
+    args:                         # ${name} in node names/parameters; override: --arg name=value
+      scenario: flatbush          #   (a value that is exactly "${name}" keeps the arg's type)
+      seed: 0
     cameras: ["1", "2"]           # ${camera} for per_camera nodes; --cameras / --num-cameras
-    seed: 0                       # ${seed}; --seed
     use_sim_time: false
     nodes:
       - name: network             # node name (also its process and log prefix)
         package: ttcx_sim_bridge
         executable: network_node
-        params: [ttcx_sim_bridge/network.yaml]   # <package>/<file> = share/<package>/config/<file>,
-                                                 # or a path (relative to the graph file)
+        params: [ttcx_sim_bridge/network.yaml]  # <package>/<file> = share/<package>/config/<file>,
+                                                # or a path (relative to the graph file)
         parameters: {scenario: "${scenario}"}
         required: false           # true: when this node exits, the graph shuts down
         respawn: false            # true: restart it when it dies
@@ -57,7 +58,7 @@ import yaml
 OK_SHUTDOWN_CODES = {0, -signal.SIGINT, 130, -signal.SIGTERM, 143}
 NODE_KEYS = {'name', 'package', 'executable', 'params', 'parameters', 'per_camera', 'required',
              'respawn', 'respawn_delay', 'args'}
-GRAPH_KEYS = {'name', 'scenario', 'cameras', 'seed', 'use_sim_time', 'nodes', 'description'}
+GRAPH_KEYS = {'name', 'description', 'args', 'cameras', 'use_sim_time', 'nodes'}
 
 
 class GraphError(Exception):
@@ -137,7 +138,8 @@ def resolve_params_file(ref: str, graph_dir: Path) -> Path:
     if not p.is_absolute() and len(p.parts) == 2:
         try:
             from ament_index_python.packages import get_package_share_directory
-            candidates.append(Path(get_package_share_directory(p.parts[0])) / 'config' / p.parts[1])
+            share = Path(get_package_share_directory(p.parts[0]))
+            candidates.append(share / 'config' / p.parts[1])
         except (ImportError, LookupError, ValueError):
             pass
     for c in candidates:
@@ -162,7 +164,8 @@ def load_graph(path: Path, args) -> List[NodeSpec]:
         raise GraphError(f'{path}: needs a top-level mapping with a "nodes" list')
     for key in graph:
         if key not in GRAPH_KEYS:
-            raise GraphError(f'{path}: unknown key {key!r} (known: {", ".join(sorted(GRAPH_KEYS))})')
+            raise GraphError(f'{path}: unknown key {key!r} '
+                             f'(known: {", ".join(sorted(GRAPH_KEYS))})')
     cameras = [str(c) for c in graph.get('cameras') or []]
     if args.cameras:
         cameras = [c.strip() for c in args.cameras.split(',') if c.strip()]
@@ -171,10 +174,28 @@ def load_graph(path: Path, args) -> List[NodeSpec]:
             raise GraphError(f'--num-cameras {args.num_cameras}: the graph has '
                              f'{len(cameras)} cameras ({", ".join(cameras)})')
         cameras = cameras[:args.num_cameras]
-    seed = args.seed if args.seed is not None else graph.get('seed', 0)
-    if isinstance(seed, bool) or not isinstance(seed, int):
-        raise GraphError(f'{path}: seed must be an integer, got {seed!r}')
-    env = {'scenario': str(args.scenario or graph.get('scenario', '')), 'seed': seed}
+    env = graph.get('args') or {}
+    if not isinstance(env, dict):
+        raise GraphError(f'{path}: args must be a mapping of name -> default value')
+    env = {str(k): v for k, v in env.items()}
+    overrides = list(args.arg or [])
+    if args.scenario is not None:
+        overrides.append(f'scenario={args.scenario}')
+    if args.seed is not None:
+        overrides.append(f'seed={args.seed}')
+    for item in overrides:
+        key, sep, value = item.partition('=')
+        if not sep or key not in env:
+            raise GraphError(f"--arg {item!r}: expected NAME=VALUE with NAME one of the graph's "
+                             f'args ({", ".join(env) or "none"})')
+        new = yaml.safe_load(value) if value else ''
+        if isinstance(env[key], str):
+            new = value  # a string arg stays a string
+        elif isinstance(env[key], float) and isinstance(new, int) and not isinstance(new, bool):
+            new = float(new)
+        elif type(new) is not type(env[key]):
+            raise GraphError(f'--arg {item!r}: {key} takes a {type(env[key]).__name__}')
+        env[key] = new
     use_sim_time = bool(graph.get('use_sim_time', False))
     specs: List[NodeSpec] = []
     for i, raw in enumerate(graph['nodes']):
@@ -183,7 +204,8 @@ def load_graph(path: Path, args) -> List[NodeSpec]:
             raise GraphError(f'{where}: expected a mapping')
         for key in raw:
             if key not in NODE_KEYS:
-                raise GraphError(f'{where}: unknown key {key!r} (known: {", ".join(sorted(NODE_KEYS))})')
+                raise GraphError(f'{where}: unknown key {key!r} '
+                                 f'(known: {", ".join(sorted(NODE_KEYS))})')
         for key in ('name', 'package', 'executable'):
             if not isinstance(raw.get(key), str) or not raw[key]:
                 raise GraphError(f'{where}.{key}: required string')
@@ -194,7 +216,8 @@ def load_graph(path: Path, args) -> List[NodeSpec]:
             if not re.fullmatch(r'[A-Za-z][A-Za-z0-9_]*', name):
                 raise GraphError(f'{where}.name: {name!r} is not a valid ROS node name')
             exe = find_executable(raw['package'], raw['executable'])
-            params = [resolve_params_file(_subst(p, e), path.parent) for p in raw.get('params', [])]
+            params = [resolve_params_file(_subst(p, e), path.parent)
+                      for p in raw.get('params', [])]
             parameters = _subst(dict(raw.get('parameters') or {}), e)
             if use_sim_time:
                 parameters.setdefault('use_sim_time', True)
@@ -392,9 +415,11 @@ class Launcher:
                 p.exit_codes.append(code)
                 p.done = True
                 if code not in OK_SHUTDOWN_CODES:
-                    self.say(f'ERROR: {p.spec.name} did not shut down cleanly ({describe_exit(code)})')
+                    self.say(f'ERROR: {p.spec.name} did not shut down cleanly '
+                             f'({describe_exit(code)})')
                     self.failed = True
-        summary = ', '.join(f'{p.spec.name}={describe_exit(p.exit_codes[-1]) if p.exit_codes else "?"}'
+        summary = ', '.join(f'{p.spec.name}='
+                            f'{describe_exit(p.exit_codes[-1]) if p.exit_codes else "?"}'
                             + (f' (respawned {p.respawns}x)' if p.respawns else '')
                             for p in self.procs)
         self.say(f'stopped: {summary}')
@@ -433,10 +458,12 @@ def parse_args(argv=None):
     ap = argparse.ArgumentParser(prog='ttcx launch', description=__doc__.split('\n\n')[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument('graph', type=Path, help='graph file (graphs/*.yaml)')
-    ap.add_argument('--cameras', help='comma-separated camera ids (default: the graph\'s)')
-    ap.add_argument('--num-cameras', type=int, help='only the first N of the graph\'s cameras')
-    ap.add_argument('--scenario', help='scenario for ${scenario} (default: the graph\'s)')
-    ap.add_argument('--seed', type=int, help='run seed for ${seed} (default: the graph\'s)')
+    ap.add_argument('--cameras', help="comma-separated camera ids (default: the graph's)")
+    ap.add_argument('--num-cameras', type=int, help="only the first N of the graph's cameras")
+    ap.add_argument('--arg', action='append', metavar='NAME=VALUE',
+                    help="override one of the graph's args (repeatable)")
+    ap.add_argument('--scenario', help='shortcut for --arg scenario=...')
+    ap.add_argument('--seed', type=int, help='shortcut for --arg seed=...')
     ap.add_argument('--params-file', action='append', metavar='NODE=PATH',
                     help='extra parameters file for one node (repeatable)')
     ap.add_argument('--set', action='append', metavar='NODE.PARAM=VALUE',

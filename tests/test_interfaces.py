@@ -38,7 +38,8 @@ def check_interface_text(text: str):
         if not comment[:unit.start()].strip():
             problems.append(f'line {no}: {name}: the comment must say what the field is')
         if unit.group(1) not in UNITS:
-            problems.append(f'line {no}: {name}: unit [{unit.group(1)}] not one of {sorted(UNITS)}')
+            problems.append(f'line {no}: {name}: unit [{unit.group(1)}] '
+                            f'not one of {sorted(UNITS)}')
         if const:
             if not re.fullmatch(r'[A-Z][A-Z0-9_]*', name):
                 problems.append(f'line {no}: constant {name} must be UPPER_CASE')

@@ -52,7 +52,8 @@ def test_a_killed_node_is_respawned_with_respawn(spawn, ros_env, tmp_path):
     first = pid_of(out, 'controller_1')
     os.kill(first, signal.SIGKILL)
     out.wait_for('respawn 1/5', timeout=20)
-    second = int(re.search(r'pid (\d+)', out.wait_for('started controller_1 (pid', count=2)).group(1))
+    started = out.wait_for('started controller_1 (pid', count=2)
+    second = int(re.search(r'pid (\d+)', started).group(1))
     assert second != first
     out.wait_for('camera 1 at node 1: policy round_robin', timeout=30, count=2)
     proc.send_signal(signal.SIGINT)

@@ -67,7 +67,8 @@ def test_an_interrupted_or_damaged_workspace_is_repaired_by_rerunning(tmp_path):
     assert first.returncode == 0, first.stderr[-3000:]
     assert 'building ros_ws' in first.stderr
     # 1. files deleted from the install tree: the stamp still matches, the health check catches it
-    shutil.rmtree(next((repo / 'ros_ws/install/ttcx_msgs/lib').glob('python3*/site-packages/ttcx_msgs')))
+    lib = repo / 'ros_ws/install/ttcx_msgs/lib'
+    shutil.rmtree(next(lib.glob('python3*/site-packages/ttcx_msgs')))
     r = run(setup, env)
     assert r.returncode == 0, r.stderr[-3000:]
     assert 'health check failed' in r.stderr and 'rebuilding it' in r.stderr

@@ -1,6 +1,7 @@
 # Test graph: the network server and one controller (round robin, fast steps).
 name: two-nodes
-scenario: flatbush
+args:
+  scenario: flatbush
 cameras: ["1"]
 nodes:
   - name: network

@@ -19,7 +19,8 @@ sys.path.insert(0, __file__.rsplit('/', 2)[0])
 from helpers.msg_fill import fill  # noqa: E402
 
 MSG_TYPES = [getattr(ttcx_msgs.msg, n) for n in dir(ttcx_msgs.msg)
-             if not n.startswith('_') and hasattr(getattr(ttcx_msgs.msg, n), 'get_fields_and_field_types')]
+             if not n.startswith('_')
+             and hasattr(getattr(ttcx_msgs.msg, n), 'get_fields_and_field_types')]
 SRV_TYPES = [getattr(ttcx_msgs.srv, n) for n in dir(ttcx_msgs.srv)
              if not n.startswith('_') and hasattr(getattr(ttcx_msgs.srv, n), 'Request')
              and not n.endswith(('_Request', '_Response', '_Event'))]

@@ -18,7 +18,8 @@ setup(
     zip_safe=True,
     maintainer='TTC-X developers',
     maintainer_email='ttcx-dev@ttcx.org',
-    description='TTC-X controllers: one per pan-tilt camera, choosing its orientation (PiCOL and baselines).',
+    description=('TTC-X controllers: one per pan-tilt camera, choosing its orientation '
+                 '(PiCOL and baselines).'),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

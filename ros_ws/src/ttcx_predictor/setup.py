@@ -18,7 +18,8 @@ setup(
     zip_safe=True,
     maintainer='TTC-X developers',
     maintainer_email='ttcx-dev@ttcx.org',
-    description='TTC-X predictor: fusion of partial camera observations with a K-step link forecast.',
+    description=('TTC-X predictor: fusion of partial camera observations with a K-step '
+                 'link forecast.'),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

@@ -11,7 +11,8 @@ def tree(folder):
     out = {}
     for path in glob(os.path.join(folder, '**', '*'), recursive=True):
         if os.path.isfile(path):
-            out.setdefault(os.path.join('share', package_name, os.path.dirname(path)), []).append(path)
+            dest = os.path.join('share', package_name, os.path.dirname(path))
+            out.setdefault(dest, []).append(path)
     return sorted(out.items())
 
 
@@ -29,7 +30,8 @@ setup(
     zip_safe=True,
     maintainer='TTC-X developers',
     maintainer_email='ttcx-dev@ttcx.org',
-    description='TTC-X simulator bridge: scenario networks, the network server and the SUMO digital twin.',
+    description=('TTC-X simulator bridge: scenario networks, the network server and the SUMO '
+                 'digital twin.'),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

@@ -32,8 +32,8 @@ class Controller(Node):
         d('camera_id', '', ParameterDescriptor(description='camera this controller drives'))
         d('policy', 'round_robin', ParameterDescriptor(description=f'one of {POLICIES}'))
         d('static_orientation', 0, ParameterDescriptor(description="orientation for 'static'"))
-        d('dwell_steps', 5, ParameterDescriptor(description="steps per orientation, round_robin"))
-        d('seed', 0, ParameterDescriptor(description='seed of this camera\'s random generator'))
+        d('dwell_steps', 5, ParameterDescriptor(description='steps per orientation, round_robin'))
+        d('seed', 0, ParameterDescriptor(description="seed of this camera's random generator"))
         d('step_s', 0.0, ParameterDescriptor(
             description='control period [s]; 0 takes the network step'))
         self.camera_id = str(self.get_parameter('camera_id').value)
@@ -48,7 +48,8 @@ class Controller(Node):
         self.camera = None
         self.step = 0
         self.rejected = 0
-        self.pub = self.create_publisher(CameraAction, ros_io.TOPIC_CAMERA_ACTIONS, ros_io.QOS_STEP)
+        self.pub = self.create_publisher(CameraAction, ros_io.TOPIC_CAMERA_ACTIONS,
+                                         ros_io.QOS_STEP)
         self.tilt = self.create_client(SetTilt, ros_io.SRV_SET_TILT)
         self.create_subscription(NetworkDescription, ros_io.TOPIC_NETWORK, self.on_network,
                                  ros_io.QOS_LATCHED)

@@ -68,7 +68,8 @@ class Detector(Node):
 
     def on_diagnostics(self):
         state = self.source.state if self.source else 'subscribed'
-        level = DiagnosticStatus.OK if state in ('streaming', 'subscribed') else DiagnosticStatus.WARN
+        healthy = state in ('streaming', 'subscribed')
+        level = DiagnosticStatus.OK if healthy else DiagnosticStatus.WARN
         values = [KeyValue(key='source_state', value=state),
                   KeyValue(key='frames_accepted', value=str(self.checker.accepted))]
         values += [KeyValue(key=f'rejected: {k}', value=str(v))

@@ -3,7 +3,8 @@
 publishes a K-step LinkForecast.
 
 Now forecasts with the persistence baseline; the STGP model arrives with issue 4 behind the same
-forecaster interface. The node only converts messages; the algorithms are ``ttcx_predictor.fusion``.
+forecaster interface. The node only converts messages; the algorithms are
+``ttcx_predictor.fusion``.
 """
 
 import sys
@@ -36,7 +37,8 @@ class Predictor(Node):
         self.pending = {}
         self.step = 0
         self.logged_causes = set()
-        self.pub_state = self.create_publisher(LinkState, ros_io.TOPIC_FUSED_STATE, ros_io.QOS_STEP)
+        self.pub_state = self.create_publisher(LinkState, ros_io.TOPIC_FUSED_STATE,
+                                               ros_io.QOS_STEP)
         self.pub_fc = self.create_publisher(LinkForecast, ros_io.TOPIC_FORECAST, ros_io.QOS_STEP)
         self.create_subscription(NetworkDescription, ros_io.TOPIC_NETWORK, self.on_network,
                                  ros_io.QOS_LATCHED)
@@ -74,10 +76,11 @@ class Predictor(Node):
     def on_step(self):
         n = len(self.net.links)
         values, mask = joint_observation(n, self.pending)
-        self.pending = {}
+        heard, self.pending = self.pending, {}
         fused, status = fuse(values, mask, self.forecast)
         self.model.update(fused)
-        warm = self.model.history_steps < self.horizon
+        need = self.horizon * self.every  # K forecast steps of history, in control steps
+        warm = self.model.history_steps < need
         stamp = self.get_clock().now().to_msg()
         state = LinkState(step=self.step, interval_s=float(self.net.step_s), ground_truth=False,
                           warmup=warm, link_ids=list(self.net.link_ids),
@@ -88,12 +91,22 @@ class Predictor(Node):
         if self.step % self.every == 0:
             fc = self.model.forecast(self.horizon)
             self.forecast = fc[0]
-            msg = LinkForecast(step=self.step, forecast_step_s=float(self.net.step_s * self.every),
-                               horizon=self.horizon, history_steps=self.model.history_steps,
-                               warmup=warm, model=self.model.name, link_ids=list(self.net.link_ids),
+            msg = LinkForecast(step=self.step,
+                               forecast_step_s=float(self.net.step_s * self.every),
+                               horizon=self.horizon,
+                               history_steps=self.model.history_steps // self.every,
+                               warmup=warm, model=self.model.name,
+                               link_ids=list(self.net.link_ids),
                                volumes=fc.ravel().tolist())
             msg.header.stamp = stamp
             self.pub_fc.publish(msg)
+            counts = np.bincount(status, minlength=4)
+            self.get_logger().info(
+                f'step {self.step}: {len(heard)} camera(s) heard, links observed {counts[0]}, '
+                f'predicted {counts[1]}, unknown {counts[3]} of {n}'
+                + (f' (warm-up {self.model.history_steps}/{need} steps)' if warm else '')
+                + (f'; rejected so far: {dict(self.validator.rejected)}'
+                   if self.validator.rejected else ''))
         self.step += 1
 
 

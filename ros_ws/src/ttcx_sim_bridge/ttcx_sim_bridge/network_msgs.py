@@ -12,7 +12,8 @@ _KIND_FROM_MSG = {v: k for k, v in _KIND_TO_MSG.items()}
 
 
 def network_to_msg(net: Network) -> NetworkDescription:
-    msg = NetworkDescription(name=net.name, fingerprint=net.fingerprint(), step_s=float(net.step_s))
+    msg = NetworkDescription(name=net.name, fingerprint=net.fingerprint(),
+                             step_s=float(net.step_s))
     msg.nodes = [NodeSpec(id=n.id, kind=_KIND_TO_MSG[n.kind], x=n.x, y=n.y) for n in net.nodes]
     msg.links = [LinkSpec(id=lk.id, from_node=lk.from_node, to_node=lk.to_node,
                           length_m=lk.length_m, lanes=lk.lanes, speed_limit=lk.speed_limit,

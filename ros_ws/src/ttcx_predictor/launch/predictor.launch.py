@@ -1,0 +1,20 @@
+"""The predictor node for a full ROS 2 install: ros2 launch ttcx_predictor predictor.launch.py"""
+
+import os
+
+from ament_index_python.packages import get_package_share_directory
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node, SetParameter
+
+
+def generate_launch_description():
+    return LaunchDescription([
+        DeclareLaunchArgument('use_sim_time', default_value='false',
+                              description='follow /clock from the simulator'),
+        SetParameter('use_sim_time', LaunchConfiguration('use_sim_time')),
+        Node(package='ttcx_predictor', executable='predictor_node', name='predictor',
+             parameters=[os.path.join(get_package_share_directory('ttcx_predictor'), 'config',
+                                      'predictor.yaml')]),
+    ])
