@@ -1,29 +1,32 @@
-# The TTC-X graph on the Flatbush corridor: network server, predictor, one controller per camera.
-# Start it with:  ./ttcx launch graphs/flatbush.yaml [--num-cameras N] [--duration S] ...
-# The SUMO bridge (issue 3) and the detectors (issue 6) join this file as they land.
+# The TTC-X graph on the Flatbush corridor: the SUMO twin, the predictor, one controller per
+# camera, in lockstep (every step waits for every controller's decision: reproducible by seed).
+# Start it with:  ./ttcx launch graphs/flatbush.yaml [--num-cameras N] [--arg seed=3] ...
+# The detectors (issue 6) join this file when they land.
 name: flatbush
-description: Flatbush Avenue corridor, 6 pan-tilt cameras
+description: Flatbush Avenue corridor, 6 pan-tilt cameras, SUMO twin in lockstep
 args:
   scenario: flatbush   # shipped scenario name or network YAML path
-  seed: 0              # run seed; each camera derives its own random stream from it
-  step_s: 60.0         # control step [s] (simulated time once the bridge publishes /clock)
+  seed: 0              # run seed: demand, SUMO, and each camera's random stream
+  begin_min: 0.0       # simulated start, minutes after midnight
+  end_min: 1440.0      # simulated end (a whole day by default)
+  mode: lockstep       # lockstep | free_run
 cameras: ["1", "2", "3", "4", "5", "6"]
 use_sim_time: false
 nodes:
-  - name: network
+  - name: sumo_bridge
     package: ttcx_sim_bridge
-    executable: network_node
-    params: [ttcx_sim_bridge/network.yaml]
-    parameters: {scenario: "${scenario}"}
-    respawn: true
+    executable: sumo_bridge
+    params: [ttcx_sim_bridge/sumo_bridge.yaml]
+    parameters: {scenario: "${scenario}", seed: "${seed}", begin_min: "${begin_min}",
+                 end_min: "${end_min}", mode: "${mode}"}
+    required: true     # the day is over when the bridge exits: the graph shuts down
   - name: predictor
     package: ttcx_predictor
     executable: predictor_node
     params: [ttcx_predictor/predictor.yaml]
-    parameters: {step_s: "${step_s}"}
   - name: controller_${camera}
     per_camera: true
     package: ttcx_controller
     executable: controller_node
     params: [ttcx_controller/controller.yaml]
-    parameters: {camera_id: "${camera}", seed: "${seed}", step_s: "${step_s}"}
+    parameters: {camera_id: "${camera}", seed: "${seed}"}

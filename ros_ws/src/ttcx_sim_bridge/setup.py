@@ -36,6 +36,7 @@ setup(
     entry_points={
         'console_scripts': [
             'network_node = ttcx_sim_bridge.network_node:main',
+            'sumo_bridge = ttcx_sim_bridge.bridge_node:main',
         ],
     },
 )

@@ -6,4 +6,5 @@
     static_orientation: 0    # orientation index held by 'static'
     dwell_steps: 5           # round_robin: control steps per orientation
     seed: 0                  # run seed; each camera derives its own stream from it
-    step_s: 0.0              # control period [s]; 0.0 = the network's step_s
+    trigger: fused_state     # fused_state: decide t+1 on the fused state of t | timer
+    step_s: 0.0              # trigger=timer: control period [s]; 0.0 = the network's step_s

@@ -11,7 +11,7 @@ import zlib
 import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
-from ttcx_msgs.msg import CameraAction, NetworkDescription
+from ttcx_msgs.msg import CameraAction, LinkState, NetworkDescription
 from ttcx_msgs.srv import SetTilt
 from ttcx_sim_bridge import ros_io
 from ttcx_sim_bridge.network_msgs import network_from_msg
@@ -35,12 +35,18 @@ class Controller(Node):
         d('dwell_steps', 5, ParameterDescriptor(description='steps per orientation, round_robin'))
         d('seed', 0, ParameterDescriptor(description="seed of this camera's random generator"))
         d('step_s', 0.0, ParameterDescriptor(
-            description='control period [s]; 0 takes the network step'))
+            description='trigger=timer: control period [s]; 0 takes the network step'))
+        d('trigger', 'fused_state', ParameterDescriptor(
+            description='fused_state: decide step t+1 when the fused state of step t arrives '
+                        '(lockstep with the bridge); timer: decide on a clock'))
         self.camera_id = str(self.get_parameter('camera_id').value)
         if not self.camera_id:
             self.get_logger().fatal('parameter camera_id is required')
             raise SystemExit(2)
         policy = self.get_parameter('policy').value
+        if self.get_parameter('trigger').value not in ('fused_state', 'timer'):
+            self.get_logger().fatal('trigger must be fused_state or timer')
+            raise SystemExit(2)
         if policy not in POLICIES:
             self.get_logger().fatal(f'policy {policy!r} unknown; known: {", ".join(POLICIES)}')
             raise SystemExit(2)
@@ -48,9 +54,9 @@ class Controller(Node):
         self.camera = None
         self.step = 0
         self.rejected = 0
-        self.pub = self.create_publisher(CameraAction, ros_io.TOPIC_CAMERA_ACTIONS,
-                                         ros_io.QOS_STEP)
         self.tilt = self.create_client(SetTilt, ros_io.SRV_SET_TILT)
+        self.queued = None
+        self.create_timer(0.02, self.flush)
         self.create_subscription(NetworkDescription, ros_io.TOPIC_NETWORK, self.on_network,
                                  ros_io.QOS_LATCHED)
         self.get_logger().info(f'camera {self.camera_id}: waiting for {ros_io.TOPIC_NETWORK}')
@@ -69,25 +75,50 @@ class Controller(Node):
             raise SystemExit(2) from e
         self.policy = make_policy(self.get_parameter('policy').value, config,
                                   camera_rng(self.get_parameter('seed').value, self.camera_id))
-        period = self.get_parameter('step_s').value or net.step_s
-        self.create_timer(period, self.on_step)
+        # created only now: the bridge counts these publishers to know the controllers are ready
+        self.pub = self.create_publisher(CameraAction, ros_io.TOPIC_CAMERA_ACTIONS,
+                                         ros_io.QOS_STEP)
+        trigger = self.get_parameter('trigger').value
+        if trigger == 'timer':
+            period = self.get_parameter('step_s').value or net.step_s
+            self.create_timer(period, self.on_timer)
+            how = f'every {period} s'
+        else:
+            self.create_subscription(LinkState, ros_io.TOPIC_FUSED_STATE, self.on_fused,
+                                     ros_io.QOS_STEP)
+            how = f'on {ros_io.TOPIC_FUSED_STATE}'
         self.get_logger().info(f'camera {self.camera_id} at node {self.camera.node_id}: policy '
                                f'{self.policy.name}, {config.num_orientations} orientations, '
-                               f'step {period} s')
+                               f'deciding {how}')
 
-    def on_step(self):
-        k, probs = self.policy.decide(self.step)
+    def on_timer(self):
+        self.decide(self.step)
+        self.step += 1
+
+    def on_fused(self, msg: LinkState):
+        if msg.step + 1 < self.step:
+            return  # an old or repeated state
+        self.step = msg.step + 1
+        self.decide(self.step)
+
+    def decide(self, step: int):
+        k, probs = self.policy.decide(step)
         links = list(self.camera.orientations[k].link_ids)
-        msg = CameraAction(camera_id=self.camera_id, step=self.step, orientation=k,
+        msg = CameraAction(camera_id=self.camera_id, step=step, orientation=k,
                            covered_link_ids=links, probabilities=[float(p) for p in probs],
                            policy=self.policy.name)
         msg.header.stamp = self.get_clock().now().to_msg()
         self.pub.publish(msg)
-        if self.tilt.service_is_ready():
-            req = SetTilt.Request(camera_id=self.camera_id, orientation=k, step=self.step,
-                                  probabilities=msg.probabilities)
-            self.tilt.call_async(req).add_done_callback(self.on_tilt_done)
-        self.step += 1
+        self.queued = SetTilt.Request(camera_id=self.camera_id, orientation=k, step=step,
+                                      probabilities=msg.probabilities)
+        self.flush()
+
+    def flush(self):
+        """Send the latest command once the set-tilt service is discovered (a newer decision
+        replaces one that could not be sent yet)."""
+        if self.queued is not None and self.tilt.service_is_ready():
+            self.tilt.call_async(self.queued).add_done_callback(self.on_tilt_done)
+            self.queued = None
 
     def on_tilt_done(self, future):
         res = future.result()

@@ -107,3 +107,50 @@ def joint_observation(num_links: int, observations: Mapping[str, Observation]):
             values[i] = v
             mask[i] = True
     return values, mask
+
+
+class StepAssembler:
+    """Groups observations by control step and says when a step is complete: every expected
+    camera reported, or a later step started (the missing cameras are unobserved then), or
+    ``timeout_s`` passed since the step's first observation. Steps close in order."""
+
+    def __init__(self, cameras: Sequence[str], timeout_s: float = 2.0):
+        self.cameras = set(cameras)
+        self.timeout_s = timeout_s
+        self.open: Dict[int, Dict[str, Observation]] = {}
+        self.first_seen: Dict[int, float] = {}
+        self.next_step = 0  # steps below this are closed; late observations for them are dropped
+        self.late = 0
+
+    def add(self, obs: Observation, now: float):
+        """:return: [(step, observations)] of the steps this observation completed."""
+        if obs.step < self.next_step:
+            self.late += 1
+            return []
+        self.open.setdefault(obs.step, {})[obs.camera_id] = obs
+        self.first_seen.setdefault(obs.step, now)
+        done = []
+        for step in sorted(self.open):
+            complete = self.cameras <= set(self.open[step])
+            later = any(s > step for s in self.open)
+            if complete or later:
+                done.append(self._close(step))
+            else:
+                break
+        return done
+
+    def expire(self, now: float):
+        """:return: the steps whose timeout passed (in order)."""
+        done = []
+        for step in sorted(self.open):
+            if now - self.first_seen[step] >= self.timeout_s:
+                done.append(self._close(step))
+            else:
+                break
+        return done
+
+    def _close(self, step: int):
+        obs = self.open.pop(step)
+        self.first_seen.pop(step, None)
+        self.next_step = step + 1
+        return step, obs

@@ -8,6 +8,7 @@ forecaster interface. The node only converts messages; the algorithms are
 """
 
 import sys
+import time
 
 import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor
@@ -16,7 +17,8 @@ from ttcx_msgs.msg import CameraObservation, LinkForecast, LinkState, NetworkDes
 from ttcx_sim_bridge import ros_io
 from ttcx_sim_bridge.network_msgs import network_from_msg
 
-from .fusion import fuse, joint_observation, ObservationValidator, PersistenceForecaster
+from .fusion import (fuse, joint_observation, ObservationValidator, PersistenceForecaster,
+                     StepAssembler)
 
 
 class Predictor(Node):
@@ -27,7 +29,16 @@ class Predictor(Node):
         self.declare_parameter('forecast_every', 5, ParameterDescriptor(
             description='control steps per predictor cycle (paper: 5)'))
         self.declare_parameter('step_s', 0.0, ParameterDescriptor(
-            description='control period [s]; 0 takes the network step'))
+            description='trigger=timer: control period [s]; 0 takes the network step'))
+        self.declare_parameter('trigger', 'observations', ParameterDescriptor(
+            description='observations: a step closes when every camera reported for it (or a '
+                        'later step began, or step_timeout_s passed); timer: on a clock'))
+        self.declare_parameter('step_timeout_s', 2.0, ParameterDescriptor(
+            description='trigger=observations: wall seconds a partial step waits'))
+        self.trigger = self.get_parameter('trigger').value
+        if self.trigger not in ('observations', 'timer'):
+            self.get_logger().fatal(f'trigger must be observations or timer, not {self.trigger!r}')
+            raise SystemExit(2)
         self.horizon = int(self.get_parameter('horizon').value)
         self.every = int(self.get_parameter('forecast_every').value)
         if self.horizon < 1 or self.every < 1:
@@ -42,8 +53,6 @@ class Predictor(Node):
         self.pub_fc = self.create_publisher(LinkForecast, ros_io.TOPIC_FORECAST, ros_io.QOS_STEP)
         self.create_subscription(NetworkDescription, ros_io.TOPIC_NETWORK, self.on_network,
                                  ros_io.QOS_LATCHED)
-        self.create_subscription(CameraObservation, ros_io.TOPIC_OBSERVATIONS, self.on_observation,
-                                 ros_io.QOS_STEP)
 
     def on_network(self, msg):
         if self.net is not None:
@@ -56,7 +65,16 @@ class Predictor(Node):
         self.validator = ObservationValidator(self.net.link_ids)
         self.model = PersistenceForecaster(len(self.net.links))
         self.forecast = np.full(len(self.net.links), np.nan)
-        self.create_timer(self.get_parameter('step_s').value or self.net.step_s, self.on_step)
+        self.assembler = StepAssembler([c.camera_id for c in self.net.cameras],
+                                       self.get_parameter('step_timeout_s').value)
+        if self.trigger == 'timer':
+            self.create_timer(self.get_parameter('step_s').value or self.net.step_s,
+                              self.on_timer)
+        else:
+            self.create_timer(0.05, self.on_expire)
+        # subscribed only now: a publisher that sees this subscriber knows we have the network
+        self.create_subscription(CameraObservation, ros_io.TOPIC_OBSERVATIONS, self.on_observation,
+                                 ros_io.QOS_STEP)
         self.get_logger().info(f'network {self.net.name!r}: {len(self.net.links)} links; '
                                f'forecaster {self.model.name}, K={self.horizon}')
 
@@ -71,12 +89,24 @@ class Predictor(Node):
                 self.get_logger().warn(f'rejected observation from camera {msg.camera_id!r}: '
                                        f'{cause} (further rejections are only counted)')
             return
-        self.pending[obs.camera_id] = obs
+        if self.trigger == 'timer':
+            self.pending[obs.camera_id] = obs
+            return
+        for step, heard in self.assembler.add(obs, time.monotonic()):
+            self.on_step(step, heard)
 
-    def on_step(self):
-        n = len(self.net.links)
-        values, mask = joint_observation(n, self.pending)
+    def on_expire(self):
+        for step, heard in self.assembler.expire(time.monotonic()):
+            self.on_step(step, heard)
+
+    def on_timer(self):
         heard, self.pending = self.pending, {}
+        self.on_step(self.step, heard)
+
+    def on_step(self, step, heard):
+        self.step = step
+        n = len(self.net.links)
+        values, mask = joint_observation(n, heard)
         fused, status = fuse(values, mask, self.forecast)
         self.model.update(fused)
         need = self.horizon * self.every  # K forecast steps of history, in control steps
@@ -100,6 +130,7 @@ class Predictor(Node):
                                volumes=fc.ravel().tolist())
             msg.header.stamp = stamp
             self.pub_fc.publish(msg)
+        if self.step % 60 == 0:
             counts = np.bincount(status, minlength=4)
             self.get_logger().info(
                 f'step {self.step}: {len(heard)} camera(s) heard, links observed {counts[0]}, '
@@ -107,7 +138,7 @@ class Predictor(Node):
                 + (f' (warm-up {self.model.history_steps}/{need} steps)' if warm else '')
                 + (f'; rejected so far: {dict(self.validator.rejected)}'
                    if self.validator.rejected else ''))
-        self.step += 1
+        self.step = step + 1
 
 
 def main(args=None):

@@ -1,0 +1,17 @@
+sumo_bridge:
+  ros__parameters:
+    scenario: flatbush        # shipped scenario name, or a path to a network YAML file
+    seed: 0                   # demand and SUMO seed
+    step_s: 60.0              # control step [s]
+    begin_min: 0.0            # start, minutes after midnight
+    end_min: 1440.0           # end, minutes after midnight
+    peak_inflow: 3000.0       # network inflow at the peak hours [veh/h]
+    meso: false               # mesoscopic model (faster, coarser)
+    mode: lockstep            # lockstep (experiments) | free_run (demos)
+    real_time_factor: 60.0    # free_run: simulated seconds per wall second (0 = flat out)
+    lockstep_timeout_s: 5.0   # lockstep: wall seconds to wait for each step's decisions
+    startup_timeout_s: 60.0   # lockstep: wall seconds to wait for the graph at start
+    controllers: [""]         # cameras lockstep waits for; [""] = every camera
+    wait_for_predictor: true  # lockstep: wait for an observation subscriber before step 0
+    incidents_file: ""        # YAML with incidents: [{link, lanes, start_min, duration_min}]
+    initial_orientation: 0    # every camera's orientation at start

@@ -1,0 +1,302 @@
+"""SUMO bridge node: the digital twin inside the graph.
+
+Every control step it publishes ``/clock``, the ground-truth LinkState (``/ttcx/ground_truth``),
+one CameraObservation per simulated camera (ideal detector: exactly the links its orientation
+covers, nothing while it slews) and the CameraStates; it serves SetTilt (slew time, minimum
+dwell, unknown cameras/orientations rejected), InjectIncident and GetNetwork, and publishes the
+NetworkDescription (latched).
+
+Modes:
+
+- ``lockstep`` (experiments): after publishing step t it waits until every controller has sent
+  its SetTilt for step t + 1 (or ``lockstep_timeout_s`` passed: the camera keeps its orientation
+  and the bridge logs it), so a run is reproducible from its seed. Before step 0 it waits until
+  the predictor and the controllers are connected.
+- ``free_run`` (demos): one step every ``step_s / real_time_factor`` wall seconds.
+
+The node only converts messages; the twin is ``ttcx_sim_bridge.sumo_sim`` and the cameras and
+closures are ``ttcx_sim_bridge.cameras``.
+"""
+
+import math
+from pathlib import Path
+import sys
+import time
+
+from builtin_interfaces.msg import Time
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from ttcx_msgs.msg import (CameraObservation, CameraState, Incident, LinkState,
+                           NetworkDescription)
+from ttcx_msgs.srv import GetNetwork, InjectIncident, SetTilt
+import yaml
+
+from . import ros_io
+from .cameras import Closure, closures_from_yaml, ClosureSchedule, SimCameras
+from .demand import DemandConfig
+from .network import load_network, NetworkError
+from .network_msgs import network_to_msg
+from .sumo_scenario import shipped_net_file
+from .sumo_sim import SimConfig, SimError, SumoSim
+
+
+def sim_time(seconds: float) -> Time:
+    sec = int(math.floor(seconds))
+    return Time(sec=sec, nanosec=int(round((seconds - sec) * 1e9)))
+
+
+class Bridge(Node):
+
+    def __init__(self):
+        super().__init__('sumo_bridge')
+        p = self.declare_parameter
+        p('scenario', 'flatbush', ParameterDescriptor(description='scenario name or YAML path'))
+        p('seed', 0, ParameterDescriptor(description='demand and SUMO seed'))
+        p('step_s', 60.0, ParameterDescriptor(description='control step [s]'))
+        p('begin_min', 0.0, ParameterDescriptor(description='start, minutes after midnight'))
+        p('end_min', 1440.0, ParameterDescriptor(description='end, minutes after midnight'))
+        p('peak_inflow', 3000.0, ParameterDescriptor(description='peak network inflow [veh/h]'))
+        p('meso', False, ParameterDescriptor(description='mesoscopic SUMO model'))
+        p('mode', 'lockstep', ParameterDescriptor(description='lockstep | free_run'))
+        p('real_time_factor', 60.0, ParameterDescriptor(
+            description='free_run: simulated seconds per wall second; 0 = as fast as possible'))
+        p('lockstep_timeout_s', 5.0, ParameterDescriptor(
+            description='lockstep: wall seconds to wait for the controllers each step'))
+        p('startup_timeout_s', 60.0, ParameterDescriptor(
+            description='lockstep: wall seconds to wait for predictor/controllers at start'))
+        p('controllers', [''], ParameterDescriptor(
+            description='camera ids whose controllers lockstep waits for; [""] = every camera'))
+        p('wait_for_predictor', True, ParameterDescriptor(
+            description='lockstep: wait for an observation subscriber before step 0'))
+        p('incidents_file', '', ParameterDescriptor(
+            description='YAML file with an incidents: list (link, lanes, start_min, duration_min)'))
+        p('initial_orientation', 0, ParameterDescriptor(description='orientation at start'))
+        self.mode = self.get_parameter('mode').value
+        if self.mode not in ('lockstep', 'free_run'):
+            self._fatal(f'mode must be lockstep or free_run, not {self.mode!r}', 2)
+        try:
+            self.net = load_network(self.get_parameter('scenario').value)
+        except NetworkError as e:
+            self._fatal(str(e), 2)
+        step_s = float(self.get_parameter('step_s').value)
+        try:
+            config = SimConfig(seed=int(self.get_parameter('seed').value), step_s=step_s,
+                               begin_s=60.0 * self.get_parameter('begin_min').value,
+                               end_s=60.0 * self.get_parameter('end_min').value,
+                               meso=bool(self.get_parameter('meso').value),
+                               demand=DemandConfig(
+                                   peak_inflow=self.get_parameter('peak_inflow').value))
+        except ValueError as e:
+            self._fatal(f'bad simulation parameters: {e}', 2)
+        self.cameras = SimCameras(self.net, {c.camera_id: 0 for c in self.net.cameras})
+        k0 = int(self.get_parameter('initial_orientation').value)
+        for cam in self.cameras.cams.values():
+            cam.orientation = min(max(k0, 0), cam.spec.num_orientations - 1)
+        self.closures = ClosureSchedule(self.net)
+        self._load_incidents(self.get_parameter('incidents_file').value)
+        wanted = [c for c in self.get_parameter('controllers').value if c]
+        unknown = [c for c in wanted if c not in self.cameras.cams]
+        if unknown:
+            self._fatal(f'controllers: unknown camera ids {unknown}', 2)
+        self.expected = wanted or list(self.cameras.cams)
+        self.sim = SumoSim(self.net, config, net_file=shipped_net_file(
+            self.get_parameter('scenario').value))
+        try:
+            self.sim.start()
+        except SimError as e:
+            self._fatal(str(e), 1)
+        self.desc = network_to_msg(self.net)
+        self.desc.step_s = step_s
+        self.pub_net = self.create_publisher(NetworkDescription, ros_io.TOPIC_NETWORK,
+                                             ros_io.QOS_LATCHED)
+        self.pub_clock = self.create_publisher(Clock, '/clock', 10)
+        self.pub_truth = self.create_publisher(LinkState, ros_io.TOPIC_GROUND_TRUTH,
+                                               ros_io.QOS_STEP)
+        self.pub_obs = self.create_publisher(CameraObservation, ros_io.TOPIC_OBSERVATIONS,
+                                             ros_io.QOS_STEP)
+        self.pub_cam = self.create_publisher(CameraState, ros_io.TOPIC_CAMERA_STATES,
+                                             ros_io.QOS_STEP)
+        self.create_service(SetTilt, ros_io.SRV_SET_TILT, self.on_set_tilt)
+        self.create_service(InjectIncident, ros_io.SRV_INJECT_INCIDENT, self.on_incident)
+        self.create_service(GetNetwork, ros_io.SRV_GET_NETWORK, self.on_get_network)
+        self.desc.header.stamp = sim_time(self.sim.time_s)
+        self.pub_net.publish(self.desc)
+        self.decided = set()  # cameras whose SetTilt for the next step arrived
+        self.rejected = 0
+        self.timeouts = 0
+        self.wall_start = None
+        self.state = 'startup' if self.mode == 'lockstep' else 'run'
+        self.deadline = time.monotonic() + self.get_parameter('startup_timeout_s').value
+        rtf = float(self.get_parameter('real_time_factor').value)
+        period = 0.001 if self.mode == 'lockstep' or rtf <= 0 else step_s / rtf
+        self.create_timer(period, self.on_timer)
+        self.get_logger().info(
+            f'SUMO {"meso" if config.meso else "micro"} twin of {self.net.name!r} started: '
+            f'{len(self.net.links)} links, {len(self.net.cameras)} cameras, seed {config.seed}, '
+            f'{config.begin_s / 60:.0f}-{config.end_s / 60:.0f} min, step {step_s} s, '
+            f'{self.mode}' + (f' (waits for controllers {self.expected})'
+                              if self.mode == 'lockstep' else f' x{rtf}'))
+
+    def _fatal(self, text: str, code: int):
+        self.get_logger().fatal(text)
+        raise SystemExit(code)
+
+    def _load_incidents(self, path: str):
+        if not path:
+            return
+        try:
+            data = yaml.safe_load(Path(path).read_text())
+            items = closures_from_yaml((data or {}).get('incidents'), f'{path}: incidents')
+            for c in items:
+                self.closures.add(c)
+        except (OSError, yaml.YAMLError, ValueError, AttributeError) as e:
+            self._fatal(f'incidents_file {path}: {e}', 2)
+
+    # -- stepping ------------------------------------------------------------------------------
+    def on_timer(self):
+        if self.state == 'startup':
+            if self._peers_ready() or time.monotonic() > self.deadline:
+                if not self._peers_ready():
+                    self.get_logger().warn('startup_timeout_s passed before every controller '
+                                           'connected; starting anyway')
+                self.state = 'run'
+            return
+        if self.state == 'wait':
+            missing = [c for c in self.expected if c not in self.decided]
+            if missing and time.monotonic() < self.deadline:
+                return
+            if missing:
+                self.timeouts += 1
+                self.get_logger().warn(f'step {self.sim.step}: no decision from cameras '
+                                       f'{missing} within lockstep_timeout_s; they keep their '
+                                       'orientation')
+            self.state = 'run'
+        self._do_step()
+
+    def _peers_ready(self) -> bool:
+        ctrl = self.count_publishers(ros_io.TOPIC_CAMERA_ACTIONS)
+        pred = self.count_subscribers(ros_io.TOPIC_OBSERVATIONS) if \
+            self.get_parameter('wait_for_predictor').value else 1
+        return ctrl >= len(self.expected) and pred >= 1
+
+    def _do_step(self):
+        if self.wall_start is None:
+            self.wall_start = time.monotonic()
+        now = self.sim.time_s
+        start, lift = self.closures.due(now)
+        for c in lift:
+            self.sim.reopen(c.link_id, c.lanes)
+            self.get_logger().info(f'{c.incident_id}: link {c.link_id} reopened at {now:.0f} s')
+        for c in start:
+            lanes = self.sim.close_lanes(c.link_id, c.lanes)
+            self.get_logger().info(f'{c.incident_id}: link {c.link_id} lanes {lanes} closed at '
+                                   f'{now:.0f} s for {c.duration_s / 60:.0f} min')
+        try:
+            m = self.sim.advance()
+        except SimError as e:
+            self.get_logger().fatal(str(e))
+            raise SystemExit(1) from e
+        stamp = sim_time(m.time_s)
+        self.pub_clock.publish(Clock(clock=stamp))
+        n = len(self.net.links)
+        truth = LinkState(step=m.step, interval_s=self.sim.config.step_s, ground_truth=True,
+                          warmup=False, link_ids=list(self.net.link_ids),
+                          volumes=m.volumes.tolist(), speeds=m.speeds.tolist(),
+                          travel_times=m.travel_times.tolist(),
+                          statuses=[LinkState.STATUS_OBSERVED] * n)
+        truth.header.stamp = stamp
+        self.pub_truth.publish(truth)
+        step_start = m.time_s - self.sim.config.step_s
+        for cid in self.cameras.cams:
+            o = self.cameras.observe(cid, step_start, self.sim.config.sim_step_s, m.entered,
+                                     m.speeds)
+            msg = CameraObservation(camera_id=cid, source=CameraObservation.SOURCE_IDEAL,
+                                    step=m.step, interval_s=o.interval_s,
+                                    orientation=o.orientation, slewing=o.slewing,
+                                    link_ids=list(o.link_ids), volumes=list(o.volumes),
+                                    speeds=list(o.speeds), counts=list(o.counts))
+            msg.header.stamp = stamp
+            msg.header.frame_id = f'camera_{cid}'
+            self.pub_obs.publish(msg)
+            self._publish_camera_state(cid, stamp)
+        if m.step % 60 == 59:
+            wall = time.monotonic() - self.wall_start
+            self.get_logger().info(
+                f'step {m.step + 1} (t={m.time_s / 3600:.2f} h): {m.vehicles} vehicles, '
+                f'network volume {m.volumes.sum():.0f} veh/h, teleports {self.sim.total_teleports}'
+                f', {wall:.1f} s wall')
+        if self.sim.finished:
+            self.get_logger().info(
+                f'done: {self.sim.step} steps in {time.monotonic() - self.wall_start:.1f} s wall;'
+                f' arrived {self.sim.total_arrived}, teleports {self.sim.total_teleports}, '
+                f'diverted {self.sim.diverted}, lockstep timeouts {self.timeouts}, '
+                f'rejected tilts {self.rejected}')
+            raise SystemExit(0)
+        if self.mode == 'lockstep':
+            self.decided = set()
+            self.state = 'wait'
+            self.deadline = time.monotonic() + self.get_parameter('lockstep_timeout_s').value
+
+    def _publish_camera_state(self, cid: str, stamp):
+        cam = self.cameras.cams[cid]
+        now = self.sim.time_s
+        slewing = cam.slewing(now)
+        msg = CameraState(camera_id=cid,
+                          state=CameraState.STATE_SLEWING if slewing else CameraState.STATE_READY,
+                          orientation=cam.orientation,
+                          num_orientations=cam.spec.num_orientations,
+                          covered_link_ids=list(cam.spec.orientations[cam.orientation].link_ids),
+                          slew_remaining_s=max(0.0, cam.slew_until_s - now),
+                          probabilities=list(cam.probabilities))
+        msg.header.stamp = stamp
+        self.pub_cam.publish(msg)
+
+    # -- services -------------------------------------------------------------------------------
+    def on_set_tilt(self, request, response):
+        res = self.cameras.set_tilt(request.camera_id, request.orientation, self.sim.time_s,
+                                    request.probabilities)
+        response.accepted = res.accepted
+        response.result = res.result
+        response.message = res.message
+        response.slew_time_s = res.slew_time_s
+        response.covered_link_ids = list(res.links)
+        if not res.accepted:
+            self.rejected += 1
+            self.get_logger().warn(f'set_tilt rejected: {res.message}')
+        if request.camera_id in self.cameras.cams and request.step == self.sim.step:
+            self.decided.add(request.camera_id)  # rejected or not, the controller has decided
+        return response
+
+    def on_incident(self, request, response):
+        inc = request.incident
+        if inc.kind != Incident.KIND_LANE_CLOSURE:
+            response.accepted, response.message = False, f'unknown incident kind {inc.kind}'
+            return response
+        start = inc.start_s if inc.start_s >= self.sim.time_s else self.sim.time_s
+        try:
+            c = self.closures.add(Closure(start_s=start, link_id=inc.link_id,
+                                          lanes=tuple(inc.lanes), duration_s=inc.duration_s,
+                                          incident_id=inc.incident_id))
+        except ValueError as e:
+            response.accepted, response.message = False, str(e)
+            self.get_logger().warn(f'inject_incident rejected: {e}')
+            return response
+        response.accepted, response.incident_id = True, c.incident_id
+        self.get_logger().info(f'{c.incident_id}: closure of {c.link_id} scheduled at '
+                               f'{c.start_s:.0f} s for {c.duration_s:.0f} s')
+        return response
+
+    def on_get_network(self, request, response):
+        response.success = True
+        response.network = self.desc
+        return response
+
+    def destroy_node(self):
+        if getattr(self, 'sim', None) is not None:
+            self.sim.close()
+        super().destroy_node()
+
+
+def main(args=None):
+    sys.exit(ros_io.run(Bridge, args))

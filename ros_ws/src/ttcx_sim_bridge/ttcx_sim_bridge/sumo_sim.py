@@ -1,0 +1,271 @@
+"""The SUMO digital twin as a plain Python object (no rclpy): advance by control steps, measure
+every link, close and reopen lanes.
+
+The SUMO handle is injected (``libsumo`` by default; ``traci`` works the same), so tests and
+in-process experiments run the exact code the bridge node runs.
+
+Per control step and link the twin measures, over 1-s simulation steps:
+
+- volume [veh/h]: vehicles that *entered* the link during the step, times 3600 / step;
+- space-mean speed [m/s]: mean of the vehicles' speeds over the step, weighted by presence
+  (NaN when no vehicle was on the link);
+- travel time [s]: length / speed, free-flow time when the link was empty, +inf while every lane
+  of the link is closed.
+
+The per-second entry counts are kept for the step, so a simulated camera can count only the
+seconds it was not slewing.
+"""
+
+from dataclasses import dataclass, field
+import math
+from pathlib import Path
+import tempfile
+from typing import Dict, List, Optional, Sequence
+
+import numpy as np
+
+from .demand import day_demand, DemandConfig, routes_xml
+from .network import Network
+from .sumo_scenario import build_net, sumo_binary
+
+# libsumo / traci constants (tc.LAST_STEP_VEHICLE_ID_LIST, tc.LAST_STEP_MEAN_SPEED)
+_VAR_IDS = 0x12
+_VAR_SPEED = 0x11
+
+
+class SimError(RuntimeError):
+    """SUMO failed or was given something it cannot do."""
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    seed: int = 0
+    step_s: float = 60.0  # control step [s]
+    sim_step_s: float = 1.0  # SUMO step length [s]
+    begin_s: float = 0.0  # simulation start, seconds after midnight
+    end_s: float = 86400.0
+    meso: bool = False  # mesoscopic model (faster, coarser)
+    time_to_teleport_s: float = 300.0  # SUMO's jam resolution; teleports are counted
+    rerouting_period_s: float = 60.0  # rerouting device period
+    demand: DemandConfig = field(default_factory=DemandConfig)
+
+    def __post_init__(self):
+        if self.step_s <= 0 or self.sim_step_s <= 0:
+            raise ValueError('step_s and sim_step_s must be > 0')
+        ratio = self.step_s / self.sim_step_s
+        if abs(ratio - round(ratio)) > 1e-9:
+            raise ValueError('step_s must be a multiple of sim_step_s')
+        if not 0 <= self.begin_s < self.end_s:
+            raise ValueError('need 0 <= begin_s < end_s')
+
+
+@dataclass
+class StepMeasurement:
+    """One control step of the twin. Arrays are over the network's links, in its order."""
+
+    step: int
+    time_s: float  # simulation time at the end of the step
+    entered: np.ndarray  # [substeps, links] vehicles entering each link in each sim step
+    volumes: np.ndarray  # [links] veh/h
+    speeds: np.ndarray  # [links] m/s, NaN when empty
+    travel_times: np.ndarray  # [links] s
+    vehicles: int  # vehicles in the network at the end of the step
+    teleports: int  # teleports that started during the step
+
+
+class SumoSim:
+    """A running twin of ``net``. ``advance()`` runs one control step."""
+
+    def __init__(self, net: Network, config: SimConfig, net_file: Optional[Path] = None,
+                 sumo=None, work_dir: Optional[Path] = None, routes_file: Optional[Path] = None):
+        self.net = net
+        self.config = config
+        self.sumo = sumo
+        self._tmp = None
+        if work_dir is None:
+            self._tmp = tempfile.TemporaryDirectory(prefix='ttcx-sumo-')
+            work_dir = Path(self._tmp.name)
+        self.work_dir = Path(work_dir)
+        self.net_file = net_file
+        self.routes_file = routes_file
+        self.edges = [lk.sumo_edges[0] if lk.sumo_edges else lk.id for lk in net.links]
+        self.lengths = np.array([lk.length_m for lk in net.links])
+        self.free_tt = np.array([lk.length_m / lk.speed_limit for lk in net.links])
+        self.lanes = [lk.lanes for lk in net.links]
+        self.index = net.link_index()
+        self.closed: Dict[str, set] = {}  # link id -> closed lane indices
+        self.step = 0
+        self.started = False
+        self._prev_ids: List[frozenset] = [frozenset()] * len(self.edges)
+        self.total_teleports = 0
+        self.total_arrived = 0
+        self.diverted = 0  # vehicles sent to another exit by a closure
+        self._kinds = {n.id: n.kind for n in net.nodes}
+
+    # -- life cycle ---------------------------------------------------------------------------
+    def command(self) -> List[str]:
+        c = self.config
+        if self.net_file is None:
+            self.net_file = build_net(self.net, self.work_dir)
+        if self.routes_file is None:
+            demand = day_demand(self.net, c.seed, c.demand)
+            self.routes_file = self.work_dir / f'routes_seed{c.seed}.rou.xml'
+            self.routes_file.write_text(routes_xml(demand, c.begin_s, c.end_s))
+        cmd = [sumo_binary('sumo'), '-n', str(self.net_file), '-r', str(self.routes_file),
+               '--begin', f'{c.begin_s:.0f}', '--end', f'{c.end_s:.0f}',
+               '--step-length', f'{c.sim_step_s}', '--seed', str(c.seed),
+               '--device.rerouting.probability', '1',
+               '--device.rerouting.period', f'{c.rerouting_period_s:.0f}',
+               '--device.rerouting.pre-period', '0',
+               '--time-to-teleport', f'{c.time_to_teleport_s:.0f}',
+               '--no-step-log', 'true', '--no-warnings', 'true', '--duration-log.disable', 'true',
+               '--collision.action', 'warn']
+        if c.meso:
+            cmd += ['--mesosim', 'true']
+        return cmd
+
+    def start(self):
+        if self.sumo is None:
+            import libsumo
+            self.sumo = libsumo
+        cmd = self.command()
+        try:
+            self.sumo.start(cmd)
+        except Exception as e:  # noqa: BLE001 - libsumo raises its own exception types
+            raise SimError(f'SUMO did not start: {e}\ncommand: {" ".join(cmd)}') from e
+        known = set(self.sumo.edge.getIDList())
+        missing = [e for e in self.edges if e not in known]
+        if missing:
+            self.close()
+            raise SimError(f'the SUMO network has no edge for links {missing}')
+        for e in self.edges:
+            self.sumo.edge.subscribe(e, [_VAR_IDS, _VAR_SPEED])
+        self.started = True
+
+    def close(self):
+        if self.sumo is not None:
+            try:
+                self.sumo.close()
+            except Exception:  # noqa: BLE001 - already closed or never started
+                pass
+        self.started = False
+        if self._tmp is not None:
+            self._tmp.cleanup()
+            self._tmp = None
+
+    @property
+    def time_s(self) -> float:
+        return float(self.sumo.simulation.getTime())
+
+    @property
+    def finished(self) -> bool:
+        return self.time_s >= self.config.end_s - 1e-9
+
+    # -- one control step ---------------------------------------------------------------------
+    def advance(self) -> StepMeasurement:
+        if not self.started:
+            raise SimError('advance() before start()')
+        c = self.config
+        n_sub = int(round(c.step_s / c.sim_step_s))
+        n = len(self.edges)
+        entered = np.zeros((n_sub, n))
+        speed_sum = np.zeros(n)
+        presence = np.zeros(n)
+        teleports = 0
+        sim = self.sumo.simulation
+        for k in range(n_sub):
+            try:
+                self.sumo.simulationStep()
+            except Exception as e:  # noqa: BLE001
+                raise SimError(f'SUMO failed at t={self.time_s:.0f} s: {e}') from e
+            teleports += sim.getStartingTeleportNumber()
+            self.total_arrived += sim.getArrivedNumber()
+            res = self.sumo.edge.getAllSubscriptionResults()
+            for i, e in enumerate(self.edges):
+                r = res.get(e)
+                if not r:
+                    continue
+                ids = frozenset(r[_VAR_IDS])
+                entered[k, i] = len(ids - self._prev_ids[i])
+                self._prev_ids[i] = ids
+                if ids:
+                    speed_sum[i] += r[_VAR_SPEED] * len(ids)
+                    presence[i] += len(ids)
+        self.total_teleports += teleports
+        volumes = entered.sum(axis=0) * 3600.0 / c.step_s
+        with np.errstate(invalid='ignore', divide='ignore'):
+            speeds = np.where(presence > 0, speed_sum / np.maximum(presence, 1), np.nan)
+            tt = np.where(presence > 0, self.lengths / np.maximum(speeds, 0.1), self.free_tt)
+        for lid, lanes in self.closed.items():
+            if len(lanes) >= self.lanes[self.index[lid]]:
+                tt[self.index[lid]] = math.inf
+        m = StepMeasurement(step=self.step, time_s=self.time_s, entered=entered, volumes=volumes,
+                            speeds=speeds, travel_times=tt,
+                            vehicles=int(sim.getMinExpectedNumber()), teleports=teleports)
+        self.step += 1
+        return m
+
+    # -- incidents ----------------------------------------------------------------------------
+    def close_lanes(self, link_id: str, lanes: Sequence[int] = ()) -> List[int]:
+        """Close lanes of a link (all when ``lanes`` is empty) and reroute every vehicle whose
+        remaining route uses a link that became impassable. :return: the closed lane indices."""
+        i = self._link(link_id)
+        total = self.lanes[i]
+        idx = sorted(set(lanes)) if lanes else list(range(total))
+        bad = [x for x in idx if not 0 <= x < total]
+        if bad:
+            raise ValueError(f'link {link_id} has lanes 0..{total - 1}; got {bad}')
+        edge = self.edges[i]
+        for x in idx:
+            self.sumo.lane.setDisallowed(f'{edge}_{x}', ['all'])
+        self.closed.setdefault(link_id, set()).update(idx)
+        if len(self.closed[link_id]) >= total:
+            self._reroute_around(edge)
+        return idx
+
+    def reopen(self, link_id: str, lanes: Sequence[int] = ()):
+        i = self._link(link_id)
+        edge = self.edges[i]
+        idx = sorted(set(lanes)) if lanes else sorted(self.closed.get(link_id, ()))
+        for x in idx:
+            self.sumo.lane.setDisallowed(f'{edge}_{x}', [])
+        left = self.closed.get(link_id, set()) - set(idx)
+        if left:
+            self.closed[link_id] = left
+        else:
+            self.closed.pop(link_id, None)
+
+    def _reroute_around(self, edge: str):
+        """Reroute vehicles whose remaining route uses the closed ``edge``. One that cannot reach
+        its destination any more (e.g. already on the only approach) is sent to the nearest exit
+        it can still reach, as a driver would turn off, instead of stalling at the junction."""
+        v = self.sumo.vehicle
+        exits = [lk.sumo_edges[0] if lk.sumo_edges else lk.id for lk in self.net.links
+                 if self._is_boundary(lk.to_node)]
+        for vid in v.getIDList():
+            route = v.getRoute(vid)
+            at = v.getRouteIndex(vid)
+            if edge not in route[at + 1:]:
+                continue
+            v.rerouteTraveltime(vid, False)
+            route = v.getRoute(vid)
+            at = v.getRouteIndex(vid)
+            if edge not in route[at + 1:]:
+                continue
+            best = None
+            for ex in exits:
+                r = self.sumo.simulation.findRoute(route[at], ex)
+                if r.edges and edge not in r.edges and (best is None or
+                                                        r.travelTime < best[0]):
+                    best = (r.travelTime, ex)
+            if best is not None:
+                v.changeTarget(vid, best[1])
+                self.diverted += 1
+
+    def _is_boundary(self, node_id: str) -> bool:
+        return self._kinds.get(node_id) == 'boundary'
+
+    def _link(self, link_id: str) -> int:
+        if link_id not in self.index:
+            raise ValueError(f'unknown link {link_id!r}')
+        return self.index[link_id]
