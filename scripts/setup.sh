@@ -97,9 +97,7 @@ WS_HASH=$( (cd "$WS/src" && find . -type f ! -path '*/__pycache__/*' ! -name '*.
                               *) sha256sum "$f";; esac
                done; echo "$REQ_HASH") | sha256sum | cut -d' ' -f1)
 WS_STAMP=$WS/install/.ttcx-ws-stamp
-build_ws() {
-  rm -f "$WS_STAMP"
-  say "building ros_ws with colcon (log: $WS/log/latest_build)"
+colcon_build() {
   (
     set +u
     # shellcheck disable=SC1091
@@ -107,16 +105,27 @@ build_ws() {
     export AMENT_PREFIX_PATH="$VENV" CMAKE_PREFIX_PATH="$VENV"
     unset PYTHONPATH
     cd "$WS"
-    # a half-written build tree from an interrupted run confuses CMake caches: start clean then
-    if [ ! -f "$WS/install/.ttcx-ws-stamp" ] && [ -d "$WS/build" ] && [ ! -f "$WS/build/.ttcx-ok" ]; then
-      rm -rf "$WS/build" "$WS/install"
-    fi
     colcon build --symlink-install --base-paths src \
       --cmake-args -DBUILD_TESTING=OFF -DPython3_EXECUTABLE="$VENV/bin/python" \
-      --event-handlers console_direct- > "$WS/build.log" 2>&1 \
-      || { tail -40 "$WS/build.log" >&2; exit 1; }
-    touch "$WS/build/.ttcx-ok"
-  ) || die "colcon build failed (full log: $WS/build.log); fix the cause and re-run scripts/setup.sh"
+      --event-handlers console_direct+ > "$WS/build.log" 2>&1
+  )
+}
+build_ws() {
+  rm -f "$WS_STAMP"
+  say "building ros_ws with colcon (log: $WS/build.log)"
+  # a half-written build tree from an interrupted run confuses CMake caches: start clean then
+  if [ -d "$WS/build" ] && [ ! -f "$WS/build/.ttcx-ok" ]; then
+    rm -rf "$WS/build" "$WS/install"
+  fi
+  rm -f "$WS/build/.ttcx-ok"
+  if ! colcon_build; then
+    # stale files in build/ or install/ (e.g. a file where a link should go): retry from clean
+    say "colcon build failed; retrying once from a clean build tree"
+    rm -rf "$WS/build" "$WS/install"
+    colcon_build || { grep -v '^\[' "$WS/build.log" | tail -40 >&2
+      die "colcon build failed (full log: $WS/build.log); fix the cause and re-run scripts/setup.sh"; }
+  fi
+  touch "$WS/build/.ttcx-ok"
   echo "$WS_HASH" > "$WS_STAMP"
 }
 if [ "$FORCE" = 1 ] || [ ! -f "$WS_STAMP" ] || [ "$(cat "$WS_STAMP")" != "$WS_HASH" ]; then

@@ -70,7 +70,8 @@ class Bridge(Node):
         p('wait_for_predictor', True, ParameterDescriptor(
             description='lockstep: wait for an observation subscriber before step 0'))
         p('incidents_file', '', ParameterDescriptor(
-            description='YAML file with an incidents: list (link, lanes, start_min, duration_min)'))
+            description='YAML file with an incidents: list (link, lanes, start_min, '
+                        'duration_min)'))
         p('initial_orientation', 0, ParameterDescriptor(description='orientation at start'))
         self.mode = self.get_parameter('mode').value
         if self.mode not in ('lockstep', 'free_run'):

@@ -5,7 +5,8 @@ Pure Python (no rclpy). One SUMO edge per TTC-X link, with the link id as the ed
 nodes are where vehicles enter and leave. The plain XML (``.nod.xml``, ``.edg.xml``) is written
 beside the generated ``.net.xml`` so that a user can edit or inspect what netconvert was given.
 
-    python -m ttcx_sim_bridge.sumo_scenario flatbush --out ros_ws/src/ttcx_sim_bridge/scenarios/flatbush
+    python -m ttcx_sim_bridge.sumo_scenario flatbush \
+        --out ros_ws/src/ttcx_sim_bridge/scenarios/flatbush
 """
 
 import argparse
@@ -81,7 +82,7 @@ def shipped_net_file(name_or_path: str) -> Optional[Path]:
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description='Build a scenario\'s SUMO network with netconvert.')
+    ap = argparse.ArgumentParser(description="Build a scenario's SUMO network with netconvert.")
     ap.add_argument('scenario', help='shipped scenario name or network YAML path')
     ap.add_argument('--out', type=Path, help='output folder (default: beside network.yaml)')
     a = ap.parse_args(argv)
