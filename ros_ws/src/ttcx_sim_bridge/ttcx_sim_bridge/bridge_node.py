@@ -69,6 +69,9 @@ class Bridge(Node):
             description='camera ids whose controllers lockstep waits for; [""] = every camera'))
         p('wait_for_predictor', True, ParameterDescriptor(
             description='lockstep: wait for an observation subscriber before step 0'))
+        p('min_truth_subscribers', 0, ParameterDescriptor(
+            description='lockstep: also wait for this many ground-truth subscribers (recorders, '
+                        'evaluators) before step 0'))
         p('incidents_file', '', ParameterDescriptor(
             description='YAML file with an incidents: list (link, lanes, start_min, '
                         'duration_min)'))
@@ -179,7 +182,9 @@ class Bridge(Node):
         ctrl = self.count_publishers(ros_io.TOPIC_CAMERA_ACTIONS)
         pred = self.count_subscribers(ros_io.TOPIC_OBSERVATIONS) if \
             self.get_parameter('wait_for_predictor').value else 1
-        return ctrl >= len(self.expected) and pred >= 1
+        truth = self.count_subscribers(ros_io.TOPIC_GROUND_TRUTH)
+        return (ctrl >= len(self.expected) and pred >= 1
+                and truth >= self.get_parameter('min_truth_subscribers').value)
 
     def _do_step(self):
         if self.wall_start is None:

@@ -9,6 +9,7 @@ current travel times and its rerouting device steers it around closures.
 """
 
 from dataclasses import dataclass
+import math
 from typing import Dict, List, Tuple
 from xml.sax.saxutils import quoteattr
 
@@ -55,9 +56,24 @@ def od_pairs(net: Network) -> List[Tuple[str, str]]:
                     seen.add(nxt)
                     stack.append(nxt)
         for d in dests:
-            if d.from_node in seen and d.to_node != o.from_node:
+            if d.from_node in seen and d.to_node != o.from_node and not _u_turn(net, o, d):
                 pairs.append((o.id, d.id))
     return pairs
+
+
+def _u_turn(net: Network, o, d) -> bool:
+    """Entering and leaving at the same node back along the road it came in on (e.g. 71-1 then
+    1-70: nodes 70 and 71 are the two directions of one road). netconvert builds no turnarounds,
+    so such a pair has no route."""
+    if o.to_node != d.from_node:
+        return False
+    pos = {n.id: (n.x, n.y) for n in net.nodes}
+    (ax, ay), (bx, by) = pos[o.from_node], pos[o.to_node]
+    (cx, cy) = pos[d.to_node]
+    back = (ax - bx, ay - by)  # from the junction back towards the origin
+    out = (cx - bx, cy - by)
+    norm = math.hypot(*back) * math.hypot(*out)
+    return norm > 0 and (back[0] * out[0] + back[1] * out[1]) / norm > math.cos(math.radians(30))
 
 
 def od_base_shares(net: Network, config: DemandConfig) -> Dict[Tuple[str, str], float]:

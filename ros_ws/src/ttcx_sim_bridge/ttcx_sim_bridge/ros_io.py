@@ -29,9 +29,11 @@ SRV_GET_NETWORK = f'{NS}/get_network'  # ttcx_msgs/GetNetwork
 QOS_LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL,
                          history=HistoryPolicy.KEEP_LAST)
-# Per-step streams that feed the learning loop: reliable, deep enough for a burst of 100 cameras.
+# Per-step streams that feed the learning loop: reliable, deep enough for a burst of 100 cameras,
+# and transient-local so that a subscriber matched a moment after a publish (DDS matching takes
+# 0.05-1.2 s here) still gets that step: the lockstep protocol never waits on a lost message.
 QOS_STEP = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST)
 
 
 def run(make_node: Callable[[], Node], args=None, threads: int = 1) -> int:

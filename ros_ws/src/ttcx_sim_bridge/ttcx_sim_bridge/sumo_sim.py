@@ -33,6 +33,16 @@ _VAR_IDS = 0x12
 _VAR_SPEED = 0x11
 
 
+def net_edges(net_file: Path) -> set:
+    """Ids of the normal (non-internal) edges of a SUMO .net.xml, read without starting SUMO."""
+    import xml.etree.ElementTree as ET
+    try:
+        return {e.get('id') for _, e in ET.iterparse(str(net_file))
+                if e.tag == 'edge' and e.get('function') != 'internal'}
+    except (OSError, ET.ParseError) as err:
+        raise SimError(f'cannot read SUMO network {net_file}: {err}') from err
+
+
 class SimError(RuntimeError):
     """SUMO failed or was given something it cannot do."""
 
@@ -129,15 +139,14 @@ class SumoSim:
             import libsumo
             self.sumo = libsumo
         cmd = self.command()
+        known = net_edges(self.net_file)
+        missing = [e for e in self.edges if e not in known]
+        if missing:
+            raise SimError(f'the SUMO network {self.net_file} has no edge for links {missing}')
         try:
             self.sumo.start(cmd)
         except Exception as e:  # noqa: BLE001 - libsumo raises its own exception types
             raise SimError(f'SUMO did not start: {e}\ncommand: {" ".join(cmd)}') from e
-        known = set(self.sumo.edge.getIDList())
-        missing = [e for e in self.edges if e not in known]
-        if missing:
-            self.close()
-            raise SimError(f'the SUMO network has no edge for links {missing}')
         for e in self.edges:
             self.sumo.edge.subscribe(e, [_VAR_IDS, _VAR_SPEED])
         self.started = True

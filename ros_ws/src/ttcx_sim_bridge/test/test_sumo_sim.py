@@ -1,0 +1,95 @@
+"""The SUMO twin, for real (libsumo, short horizons): volumes, determinism, closures."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from ttcx_sim_bridge.network import Link, load_network
+from ttcx_sim_bridge.sumo_scenario import shipped_net_file
+from ttcx_sim_bridge.sumo_sim import SimConfig, SimError, SumoSim
+
+NET = load_network('flatbush')
+IDX = NET.link_index()
+AM = 7 * 3600.0
+
+
+def run(steps, seed=0, begin=AM, close_at=None, close=('2-1', ()), reopen_at=None):
+    sim = SumoSim(NET, SimConfig(seed=seed, begin_s=begin, end_s=begin + 60.0 * steps),
+                  net_file=shipped_net_file('flatbush'))
+    sim.start()
+    out = []
+    try:
+        while not sim.finished:
+            if sim.step == close_at:
+                sim.close_lanes(*close)
+            if sim.step == reopen_at:
+                sim.reopen(close[0])
+            out.append(sim.advance())
+        return out, sim.total_teleports, sim.diverted
+    finally:
+        sim.close()
+
+
+def test_a_peak_hour_has_plausible_volumes_speeds_and_no_teleports():
+    steps, teleports, _ = run(60)
+    total = np.mean([m.volumes.sum() for m in steps[10:]])
+    assert 6000 <= total <= 20000, f'network-wide volume {total:.0f} veh/h'
+    assert teleports == 0
+    speeds = np.concatenate([m.speeds for m in steps])
+    finite = speeds[np.isfinite(speeds)]
+    assert finite.size and finite.max() <= 11.176 * 1.25
+    assert steps[-1].entered.shape == (60, 19)
+
+
+def test_the_same_seed_gives_the_same_run_and_another_seed_does_not():
+    a, _, _ = run(15, seed=5)
+    b, _, _ = run(15, seed=5)
+    c, _, _ = run(15, seed=6)
+    assert all(np.array_equal(x.entered, y.entered) for x, y in zip(a, b))
+    assert any(not np.array_equal(x.entered, y.entered) for x, y in zip(a, c))
+
+
+def test_a_full_closure_diverts_traffic_instead_of_stalling_it():
+    base, _, _ = run(75, seed=1)
+    closed, teleports, _ = run(75, seed=1, close_at=15)
+    after = slice(20, 75)
+
+    def mean(steps, link):
+        return np.mean([m.volumes[IDX[link]] for m in steps[after]])
+
+    assert all(m.volumes[IDX['2-1']] == 0 for m in closed[18:])
+    assert all(np.isinf(m.travel_times[IDX['2-1']]) for m in closed[16:])
+    assert mean(closed, '3-1') > mean(base, '3-1') + 200  # the detour via 4-3-3-1
+    assert mean(closed, '1-8') > 0.6 * mean(base, '1-8')  # trips still arrive downstream
+    assert teleports == 0  # nobody stalled at the junction until SUMO teleported them
+    assert closed[-1].vehicles < 2.0 * base[-1].vehicles  # no gridlock
+
+
+def test_a_lane_closure_keeps_the_link_flowing_and_reopening_restores_it():
+    steps, teleports, _ = run(40, seed=2, close_at=5, close=('1-2', (0,)), reopen_at=25)
+    assert np.mean([m.volumes[IDX['1-2']] for m in steps[8:25]]) > 0
+    assert all(np.isfinite(m.travel_times[IDX['1-2']]) for m in steps)
+    assert teleports == 0
+
+
+def test_bad_lanes_and_links_are_rejected():
+    sim = SumoSim(NET, SimConfig(begin_s=AM, end_s=AM + 60), net_file=shipped_net_file('flatbush'))
+    sim.start()
+    try:
+        with pytest.raises(ValueError, match='lanes 0..0'):
+            sim.close_lanes('2-10', [1])
+        with pytest.raises(ValueError, match="unknown link '7-7'"):
+            sim.close_lanes('7-7')
+        assert sim.closed == {}
+    finally:
+        sim.close()
+
+
+def test_a_network_that_sumo_does_not_have_is_a_clear_error():
+    extra = Link(id='8-1', from_node='8', to_node='1', length_m=200.0, lanes=1,
+                 speed_limit=11.0)
+    net = dataclasses.replace(NET, links=NET.links + (extra,))
+    sim = SumoSim(net, SimConfig(begin_s=AM, end_s=AM + 60), net_file=shipped_net_file('flatbush'))
+    with pytest.raises(SimError, match=r"no edge for links \['8-1'\]"):
+        sim.start()
