@@ -171,3 +171,15 @@ def test_the_launcher_ends_the_graph_when_a_short_day_is_done(spawn, ros_env, tm
     assert proc.wait(timeout=120) == 0, out.text()
     assert 'required node sumo_bridge exited' in out.text()
     assert subprocess.run(['true']).returncode == 0
+
+
+def test_the_bridge_runs_a_users_sumocfg_with_automatic_cameras(spawn, ros_env, tmp_path):
+    from ttcx_sim_bridge.grid import make_grid
+    cfg = make_grid(3, tmp_path / 'grid', period=1.0, end_s=600.0, cameras='inner')
+    proc, out = spawn([bridge_exe(), '--ros-args', '-p', f'scenario:={cfg}',
+                       '-p', 'auto_cameras:=2', '-p', 'mode:=free_run',
+                       '-p', 'real_time_factor:=0.0', '-p', 'end_min:=4.0'], ros_env)
+    assert proc.wait(timeout=60) == 0, out.text()
+    text = out.text()
+    assert "twin of 'grid3' started: 24 links, 2 cameras" in text
+    assert 'done: 4 steps' in text

@@ -22,7 +22,7 @@ def test_profile_has_am_and_pm_peaks_and_the_seed_decides_the_day():
     hourly = d.total().reshape(24, -1).mean(axis=1)
     assert 6 <= int(np.argmax(hourly[:12])) <= 9  # AM peak
     assert 15 <= 12 + int(np.argmax(hourly[12:])) <= 19  # PM peak
-    assert hourly[3] < 0.3 * hourly.max()  # night trough
+    assert hourly[3] < 0.5 * hourly.max()  # night trough
     again = day_demand(NET, 1)
     other = day_demand(NET, 2)
     assert all(np.array_equal(d.flows[k], again.flows[k]) for k in d.flows)

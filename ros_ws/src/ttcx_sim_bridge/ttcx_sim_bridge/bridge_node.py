@@ -35,9 +35,9 @@ import yaml
 from . import ros_io
 from .cameras import Closure, closures_from_yaml, ClosureSchedule, SimCameras
 from .demand import DemandConfig
-from .network import load_network, NetworkError
+from .network import NetworkError
 from .network_msgs import network_to_msg
-from .sumo_scenario import shipped_net_file
+from .sumo_import import load_scenario
 from .sumo_sim import SimConfig, SimError, SumoSim
 
 
@@ -51,7 +51,14 @@ class Bridge(Node):
     def __init__(self):
         super().__init__('sumo_bridge')
         p = self.declare_parameter
-        p('scenario', 'flatbush', ParameterDescriptor(description='scenario name or YAML path'))
+        p('scenario', 'flatbush', ParameterDescriptor(
+            description='shipped scenario name, network YAML path, or a .sumocfg'))
+        p('cameras_file', '', ParameterDescriptor(
+            description="YAML with a cameras: mapping (overrides the scenario's cameras)"))
+        p('auto_cameras', 0, ParameterDescriptor(
+            description='.sumocfg without cameras_file: place this many cameras automatically'))
+        p('camera_placement', 'degree', ParameterDescriptor(
+            description='auto_cameras: degree (highest-degree junctions) | busiest'))
         p('seed', 0, ParameterDescriptor(description='demand and SUMO seed'))
         p('step_s', 60.0, ParameterDescriptor(description='control step [s]'))
         p('begin_min', 0.0, ParameterDescriptor(description='start, minutes after midnight'))
@@ -79,16 +86,20 @@ class Bridge(Node):
         self.mode = self.get_parameter('mode').value
         if self.mode not in ('lockstep', 'free_run'):
             self._fatal(f'mode must be lockstep or free_run, not {self.mode!r}', 2)
+        step_s = float(self.get_parameter('step_s').value)
         try:
-            self.net = load_network(self.get_parameter('scenario').value)
+            self.net, sumocfg, self.net_file = load_scenario(
+                self.get_parameter('scenario').value, step_s,
+                self.get_parameter('cameras_file').value,
+                int(self.get_parameter('auto_cameras').value),
+                self.get_parameter('camera_placement').value)
         except NetworkError as e:
             self._fatal(str(e), 2)
-        step_s = float(self.get_parameter('step_s').value)
         try:
             config = SimConfig(seed=int(self.get_parameter('seed').value), step_s=step_s,
                                begin_s=60.0 * self.get_parameter('begin_min').value,
                                end_s=60.0 * self.get_parameter('end_min').value,
-                               meso=bool(self.get_parameter('meso').value),
+                               meso=bool(self.get_parameter('meso').value), sumocfg=sumocfg,
                                demand=DemandConfig(
                                    peak_inflow=self.get_parameter('peak_inflow').value))
         except ValueError as e:
@@ -104,14 +115,12 @@ class Bridge(Node):
         if unknown:
             self._fatal(f'controllers: unknown camera ids {unknown}', 2)
         self.expected = wanted or list(self.cameras.cams)
-        self.sim = SumoSim(self.net, config, net_file=shipped_net_file(
-            self.get_parameter('scenario').value))
+        self.sim = SumoSim(self.net, config, net_file=self.net_file)
         try:
             self.sim.start()
         except SimError as e:
             self._fatal(str(e), 1)
         self.desc = network_to_msg(self.net)
-        self.desc.step_s = step_s
         self.pub_net = self.create_publisher(NetworkDescription, ros_io.TOPIC_NETWORK,
                                              ros_io.QOS_LATCHED)
         self.pub_clock = self.create_publisher(Clock, '/clock', 10)
@@ -236,7 +245,8 @@ class Bridge(Node):
             self.get_logger().info(
                 f'done: {self.sim.step} steps in {time.monotonic() - self.wall_start:.1f} s wall;'
                 f' arrived {self.sim.total_arrived}, teleports {self.sim.total_teleports}, '
-                f'diverted {self.sim.diverted}, lockstep timeouts {self.timeouts}, '
+                f'diverted {self.sim.diverted}, unroutable {self.sim.unroutable}, '
+                f'lockstep timeouts {self.timeouts}, '
                 f'rejected tilts {self.rejected}')
             raise SystemExit(0)
         if self.mode == 'lockstep':

@@ -51,19 +51,26 @@ def day_seed(base_seed: int, day: int) -> int:
     return int(np.random.SeedSequence([int(base_seed), int(day)]).generate_state(1)[0])
 
 
-def random_closures(net: Network, seed: int, prob: float) -> List[Closure]:
+def random_closures(net: Network, seed: int, prob: float, begin_s: float = 0.0,
+                    end_s: float = 86400.0) -> List[Closure]:
+    """At most one closure: a random link, all lanes or one, 1-5 h, starting between 5:00 and
+    20:00 (on a shorter simulated span: in its first 60 %)."""
     rng = np.random.default_rng([seed, 0xC1])
     if prob <= 0 or rng.random() >= prob:
         return []
     link = net.links[int(rng.integers(len(net.links)))]
     lanes = () if link.lanes == 1 or rng.random() < 0.5 else (int(rng.integers(link.lanes)),)
-    start_min = float(rng.integers(5 * 60, 20 * 60))
+    span = end_s - begin_s
+    lo, hi = (5 * 60, 20 * 60) if span >= 16 * 3600 else \
+        (int((begin_s + 0.1 * span) // 60), int((begin_s + 0.6 * span) // 60) + 1)
+    start_min = float(rng.integers(lo, hi))
     return [Closure(start_s=start_min * 60.0, link_id=link.id, lanes=lanes,
                     duration_s=float(rng.integers(60, 301)) * 60.0, incident_id='closure-1')]
 
 
 def simulate_day(scenario: str, day: int, base_seed: int, out_dir: str, step_s: float,
-                 meso: bool, closure_prob: float, peak_inflow: float) -> Dict:
+                 meso: bool, closure_prob: float, peak_inflow: float, begin_s: float = 0.0,
+                 end_s: float = 86400.0) -> Dict:
     """Run one day and write its Parquet file atomically. Runs in a worker process."""
     import pyarrow as pa
     import pyarrow.parquet as pq
@@ -73,12 +80,12 @@ def simulate_day(scenario: str, day: int, base_seed: int, out_dir: str, step_s: 
 
     net = load_network(scenario)
     seed = day_seed(base_seed, day)
-    closures = random_closures(net, seed, closure_prob)
+    closures = random_closures(net, seed, closure_prob, begin_s, end_s)
     schedule = ClosureSchedule(net)
     for c in closures:
         schedule.add(c)
-    config = SimConfig(seed=seed % (2 ** 31), step_s=step_s, meso=meso,
-                       demand=DemandConfig(peak_inflow=peak_inflow))
+    config = SimConfig(seed=seed % (2 ** 31), step_s=step_s, meso=meso, begin_s=begin_s,
+                       end_s=end_s, demand=DemandConfig(peak_inflow=peak_inflow))
     sim = SumoSim(net, config, net_file=shipped_net_file(scenario))
     sim.start()
     t0 = time.monotonic()
@@ -101,7 +108,7 @@ def simulate_day(scenario: str, day: int, base_seed: int, out_dir: str, step_s: 
             rows['closed_lanes'].append(np.array([len(sim.closed.get(lid, ()))
                                                   for lid in net.link_ids], np.int8))
     finally:
-        teleports, arrived = sim.total_teleports, sim.total_arrived
+        teleports, arrived, unroutable = sim.total_teleports, sim.total_arrived, sim.unroutable
         sim.close()
     steps = len(rows['minute'])
     table = pa.table({'minute': np.concatenate(rows['minute']),
@@ -114,7 +121,8 @@ def simulate_day(scenario: str, day: int, base_seed: int, out_dir: str, step_s: 
                                           c.duration_s / 60} for c in closures]),
             'ttcx.config': json.dumps({'step_s': step_s, 'meso': meso,
                                        'peak_inflow': peak_inflow, 'base_seed': base_seed,
-                                       'teleports': teleports, 'arrived': arrived})}
+                                       'teleports': teleports, 'arrived': arrived,
+                                       'unroutable': unroutable})}
     table = table.replace_schema_metadata(meta)
     final = Path(out_dir) / f'day_{day:05d}.parquet'
     tmp = final.with_suffix('.parquet.tmp')
@@ -151,13 +159,14 @@ def read_day(path: Path):
 
 def generate(scenario: str, out: Path, days: int, workers: int, seed: int, step_s: float,
              meso: bool, closure_prob: float, peak_inflow: float, progress: bool = True,
-             first_day: int = 0) -> List[Dict]:
+             first_day: int = 0, begin_s: float = 0.0, end_s: float = 86400.0) -> List[Dict]:
     net = load_network(scenario)
     out.mkdir(parents=True, exist_ok=True)
-    steps = int(round(86400 / step_s))
+    steps = int(round((end_s - begin_s) / step_s))
     manifest_path = out / 'dataset.json'
     settings = {'scenario': scenario, 'seed': seed, 'step_s': step_s, 'meso': meso,
-                'closure_prob': closure_prob, 'peak_inflow': peak_inflow}
+                'closure_prob': closure_prob, 'peak_inflow': peak_inflow,
+                'begin_s': begin_s, 'end_s': end_s}
     if manifest_path.is_file():
         old = json.loads(manifest_path.read_text())
         if old.get('settings') != settings or old.get('network', {}).get('fingerprint') != \
@@ -174,7 +183,7 @@ def generate(scenario: str, out: Path, days: int, workers: int, seed: int, step_
     ctx = multiprocessing.get_context('spawn')
     with ProcessPoolExecutor(max_workers=max(1, workers), mp_context=ctx) as pool:
         futs = [pool.submit(simulate_day, scenario, d, seed, str(out), step_s, meso,
-                            closure_prob, peak_inflow) for d in todo]
+                            closure_prob, peak_inflow, begin_s, end_s) for d in todo]
         for f in as_completed(futs):
             done.append(f.result())
             if bar:
@@ -203,6 +212,9 @@ def main(argv: Optional[List[str]] = None) -> int:
     ap.add_argument('--closure-prob', type=float, default=0.2,
                     help='probability that a day has one random lane closure')
     ap.add_argument('--peak-inflow', type=float, default=DemandConfig.peak_inflow)
+    ap.add_argument('--begin-min', type=float, default=0.0,
+                    help='simulate each day from this minute (default: midnight)')
+    ap.add_argument('--end-min', type=float, default=1440.0, help='... to this minute')
     ap.add_argument('--no-progress', action='store_true')
     a = ap.parse_args(argv)
     if a.days < 1 or not 0 <= a.closure_prob <= 1:
@@ -210,7 +222,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     t0 = time.monotonic()
     done = generate(a.scenario, a.out, a.days, a.workers, a.seed, a.step_s, a.meso,
                     a.closure_prob, a.peak_inflow, progress=not a.no_progress,
-                    first_day=a.first_day)
+                    first_day=a.first_day, begin_s=60.0 * a.begin_min, end_s=60.0 * a.end_min)
     wall = time.monotonic() - t0
     if done:
         print(f'{len(done)} day(s) simulated in {wall:.1f} s wall '

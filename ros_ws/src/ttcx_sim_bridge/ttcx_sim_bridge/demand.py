@@ -17,10 +17,11 @@ import numpy as np
 
 from .network import Network
 
-# Share of the peak inflow in each hour 0..23: night trough, AM peak at 8, midday plateau,
-# PM peak at 17. Shaped after typical urban weekday counts (not calibrated to Flatbush data).
-HOURLY_PROFILE = (0.30, 0.22, 0.18, 0.17, 0.22, 0.38, 0.62, 0.88, 1.00, 0.90, 0.74, 0.72,
-                  0.75, 0.74, 0.76, 0.84, 0.95, 1.00, 0.92, 0.76, 0.62, 0.52, 0.44, 0.36)
+# Share of the peak inflow in each hour 0..23: night trough (a downtown corridor never empties),
+# AM peak at 8, midday plateau, PM peak at 17. Shaped after typical urban weekday counts; not
+# calibrated to Flatbush data.
+HOURLY_PROFILE = (0.45, 0.38, 0.34, 0.33, 0.36, 0.48, 0.66, 0.88, 1.00, 0.90, 0.76, 0.74,
+                  0.77, 0.76, 0.78, 0.86, 0.96, 1.00, 0.93, 0.80, 0.68, 0.60, 0.54, 0.49)
 
 
 @dataclass(frozen=True)

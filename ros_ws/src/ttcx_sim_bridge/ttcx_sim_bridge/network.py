@@ -144,8 +144,9 @@ def validate(net: Network) -> None:
         key = f'links.{link.id}'
         if link.id in link_ids:
             raise NetworkError(f'{key}: duplicate link id')
-        if link.id != f'{link.from_node}-{link.to_node}':
-            raise NetworkError(f'{key}: id must be "from-to" ({link.from_node}-{link.to_node})')
+        if link.id.split('#')[0] != f'{link.from_node}-{link.to_node}':
+            raise NetworkError(f'{key}: id must be "from-to" ({link.from_node}-{link.to_node}), '
+                               'with "#k" for the k-th parallel link')
         for end in (link.from_node, link.to_node):
             if end not in node_ids:
                 raise NetworkError(f'{key}: node {end!r} is not a node of the network')

@@ -58,6 +58,7 @@ class SimConfig:
     time_to_teleport_s: float = 300.0  # SUMO's jam resolution; teleports are counted
     rerouting_period_s: float = 60.0  # rerouting device period
     demand: DemandConfig = field(default_factory=DemandConfig)
+    sumocfg: str = ''  # a user's .sumocfg: its net and routes replace the generated demand
 
     def __post_init__(self):
         if self.step_s <= 0 or self.sim_step_s <= 0:
@@ -110,26 +111,37 @@ class SumoSim:
         self.total_teleports = 0
         self.total_arrived = 0
         self.diverted = 0  # vehicles sent to another exit by a closure
+        self.total_loaded = 0
+        self.total_departed = 0
         self._kinds = {n.id: n.kind for n in net.nodes}
 
     # -- life cycle ---------------------------------------------------------------------------
     def command(self) -> List[str]:
         c = self.config
-        if self.net_file is None:
-            self.net_file = build_net(self.net, self.work_dir)
-        if self.routes_file is None:
-            demand = day_demand(self.net, c.seed, c.demand)
-            self.routes_file = self.work_dir / f'routes_seed{c.seed}.rou.xml'
-            self.routes_file.write_text(routes_xml(demand, c.begin_s, c.end_s))
-        cmd = [sumo_binary('sumo'), '-n', str(self.net_file), '-r', str(self.routes_file),
-               '--begin', f'{c.begin_s:.0f}', '--end', f'{c.end_s:.0f}',
-               '--step-length', f'{c.sim_step_s}', '--seed', str(c.seed),
-               '--device.rerouting.probability', '1',
-               '--device.rerouting.period', f'{c.rerouting_period_s:.0f}',
-               '--device.rerouting.pre-period', '0',
-               '--time-to-teleport', f'{c.time_to_teleport_s:.0f}',
-               '--no-step-log', 'true', '--no-warnings', 'true', '--duration-log.disable', 'true',
-               '--collision.action', 'warn']
+        if c.sumocfg:
+            from .sumo_import import sumocfg_files
+            self.net_file = sumocfg_files(Path(c.sumocfg))[0]
+            cmd = [sumo_binary('sumo'), '-c', str(c.sumocfg)]
+        else:
+            if self.net_file is None:
+                self.net_file = build_net(self.net, self.work_dir)
+            if self.routes_file is None:
+                demand = day_demand(self.net, c.seed, c.demand)
+                self.routes_file = self.work_dir / f'routes_seed{c.seed}.rou.xml'
+                self.routes_file.write_text(routes_xml(demand, c.begin_s, c.end_s))
+            cmd = [sumo_binary('sumo'), '-n', str(self.net_file), '-r', str(self.routes_file)]
+        cmd += ['--begin', f'{c.begin_s:.0f}', '--end', f'{c.end_s:.0f}',
+                '--step-length', f'{c.sim_step_s}', '--seed', str(c.seed),
+                '--device.rerouting.probability', '1',
+                '--device.rerouting.period', f'{c.rerouting_period_s:.0f}',
+                '--device.rerouting.pre-period', '0',
+                '--time-to-teleport', f'{c.time_to_teleport_s:.0f}',
+                '--no-step-log', 'true', '--no-warnings', 'true',
+                '--duration-log.disable', 'true', '--collision.action', 'warn',
+                # a closure can cut an OD pair completely (closing 1-2 leaves 71 no way to 12):
+                # such a vehicle cannot be routed when it departs; SUMO drops it instead of
+                # aborting, and the twin counts it (unroutable)
+                '--ignore-route-errors', 'true']
         if c.meso:
             cmd += ['--mesosim', 'true']
         return cmd
@@ -167,6 +179,12 @@ class SumoSim:
         return float(self.sumo.simulation.getTime())
 
     @property
+    def unroutable(self) -> int:
+        """Vehicles SUMO dropped at departure because no route existed (closures)."""
+        pending = len(self.sumo.simulation.getPendingVehicles()) if self.started else 0
+        return max(0, self.total_loaded - self.total_departed - pending)
+
+    @property
     def finished(self) -> bool:
         return self.time_s >= self.config.end_s - 1e-9
 
@@ -189,6 +207,8 @@ class SumoSim:
                 raise SimError(f'SUMO failed at t={self.time_s:.0f} s: {e}') from e
             teleports += sim.getStartingTeleportNumber()
             self.total_arrived += sim.getArrivedNumber()
+            self.total_loaded += sim.getLoadedNumber()
+            self.total_departed += sim.getDepartedNumber()
             res = self.sumo.edge.getAllSubscriptionResults()
             for i, e in enumerate(self.edges):
                 r = res.get(e)
