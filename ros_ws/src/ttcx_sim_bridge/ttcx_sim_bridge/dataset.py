@@ -68,10 +68,18 @@ def random_closures(net: Network, seed: int, prob: float, begin_s: float = 0.0,
                     duration_s=float(rng.integers(60, 301)) * 60.0, incident_id='closure-1')]
 
 
-def simulate_day(scenario: str, day: int, base_seed: int, out_dir: str, step_s: float,
-                 meso: bool, closure_prob: float, peak_inflow: float, begin_s: float = 0.0,
-                 end_s: float = 86400.0) -> Dict:
-    """Run one day and write its Parquet file atomically. Runs in a worker process."""
+def simulate_day(*args) -> Dict:
+    """Run one day and write its Parquet file atomically. Runs in a worker process; errors come
+    back as a plain RuntimeError naming the day (libsumo's exceptions do not pickle)."""
+    try:
+        return _simulate_day(*args)
+    except Exception as e:  # noqa: BLE001
+        raise RuntimeError(f'day {args[1]}: {type(e).__name__}: {e}') from None
+
+
+def _simulate_day(scenario: str, day: int, base_seed: int, out_dir: str, step_s: float,
+                  meso: bool, closure_prob: float, peak_inflow: float, begin_s: float = 0.0,
+                  end_s: float = 86400.0) -> Dict:
     import pyarrow as pa
     import pyarrow.parquet as pq
 

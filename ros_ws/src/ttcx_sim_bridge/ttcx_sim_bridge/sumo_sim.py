@@ -111,6 +111,7 @@ class SumoSim:
         self.total_teleports = 0
         self.total_arrived = 0
         self.diverted = 0  # vehicles sent to another exit by a closure
+        self.stuck = 0  # vehicles that could not be diverted (they wait or teleport)
         self.total_loaded = 0
         self.total_departed = 0
         self._kinds = {n.id: n.kind for n in net.nodes}
@@ -276,7 +277,10 @@ class SumoSim:
             at = v.getRouteIndex(vid)
             if edge not in route[at + 1:]:
                 continue
-            v.rerouteTraveltime(vid, False)
+            try:
+                v.rerouteTraveltime(vid, False)
+            except Exception:  # noqa: BLE001 - libsumo's TraCIException; keep the old route
+                pass
             route = v.getRoute(vid)
             at = v.getRouteIndex(vid)
             if edge not in route[at + 1:]:
@@ -288,8 +292,11 @@ class SumoSim:
                                                         r.travelTime < best[0]):
                     best = (r.travelTime, ex)
             if best is not None:
-                v.changeTarget(vid, best[1])
-                self.diverted += 1
+                try:
+                    v.changeTarget(vid, best[1])
+                    self.diverted += 1
+                except Exception:  # noqa: BLE001 - e.g. mid-junction: it stays and waits
+                    self.stuck += 1
 
     def _is_boundary(self, node_id: str) -> bool:
         return self._kinds.get(node_id) == 'boundary'
