@@ -1,6 +1,7 @@
 # The TTC-X graph on the Flatbush corridor: the SUMO twin, the predictor, one controller per
 # camera, in lockstep (every step waits for every controller's decision: reproducible by seed).
 # Start it with:  ./ttcx launch graphs/flatbush.yaml [--num-cameras N] [--arg seed=3] ...
+# (./ttcx demo runs it for a whole day); the summary lands in the run folder (--log-dir).
 # The detectors (issue 6) join this file when they land.
 name: flatbush
 description: Flatbush Avenue corridor, 6 pan-tilt cameras, SUMO twin in lockstep
@@ -18,12 +19,16 @@ nodes:
     executable: sumo_bridge
     params: [ttcx_sim_bridge/sumo_bridge.yaml]
     parameters: {scenario: "${scenario}", seed: "${seed}", begin_min: "${begin_min}",
-                 end_min: "${end_min}", mode: "${mode}"}
+                 end_min: "${end_min}", mode: "${mode}", min_truth_subscribers: 1}
     required: true     # the day is over when the bridge exits: the graph shuts down
   - name: predictor
     package: ttcx_predictor
     executable: predictor_node
     params: [ttcx_predictor/predictor.yaml]
+  - name: monitor      # writes summary.json / summary.png into the run folder at the end
+    package: ttcx_sim_bridge
+    executable: monitor
+    parameters: {output_dir: "${run_dir}", title: "TTC-X on ${scenario}, seed ${seed}"}
   - name: controller_${camera}
     per_camera: true
     package: ttcx_controller

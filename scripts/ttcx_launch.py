@@ -18,7 +18,8 @@ arguments (nothing was started).
 Graph file::
 
     name: flatbush
-    args:                         # ${name} in node names/parameters; override: --arg name=value
+    args:                         # ${name} in node names/parameters; override: --arg name=value;
+                                  #   ${run_dir} (the run folder) is built in
       scenario: flatbush          #   (a value that is exactly "${name}" keeps the arg's type)
       seed: 0
     cameras: ["1", "2"]           # ${camera} for per_camera nodes; --cameras / --num-cameras
@@ -103,7 +104,7 @@ def _subst(value, env: Dict[str, object]):
             key = m.group(1)
             if key not in env:
                 raise GraphError(f'unknown substitution ${{{key}}} (known: {", ".join(env)})')
-            return env[key]
+            return str(env[key])
         return re.sub(r'\$\{(\w+)\}', rep, value)
     if isinstance(value, list):
         return [_subst(v, env) for v in value]
@@ -153,7 +154,7 @@ def resolve_params_file(ref: str, graph_dir: Path) -> Path:
                      f'{", ".join(str(c) for c in candidates)})')
 
 
-def load_graph(path: Path, args) -> List[NodeSpec]:
+def load_graph(path: Path, args, run_dir: Optional[Path] = None) -> List[NodeSpec]:
     if not path.is_file():
         raise GraphError(f'graph file {path} not found')
     try:
@@ -178,6 +179,8 @@ def load_graph(path: Path, args) -> List[NodeSpec]:
     if not isinstance(env, dict):
         raise GraphError(f'{path}: args must be a mapping of name -> default value')
     env = {str(k): v for k, v in env.items()}
+    if 'run_dir' in env:
+        raise GraphError(f'{path}: args: run_dir is built in (the run folder); use another name')
     overrides = list(args.arg or [])
     if args.scenario is not None:
         overrides.append(f'scenario={args.scenario}')
@@ -196,6 +199,7 @@ def load_graph(path: Path, args) -> List[NodeSpec]:
         elif type(new) is not type(env[key]):
             raise GraphError(f'--arg {item!r}: {key} takes a {type(env[key]).__name__}')
         env[key] = new
+    env['run_dir'] = str(run_dir or Path.cwd())
     use_sim_time = bool(graph.get('use_sim_time', False))
     specs: List[NodeSpec] = []
     for i, raw in enumerate(graph['nodes']):
@@ -484,17 +488,17 @@ def parse_args(argv=None):
 
 def main(argv=None) -> int:
     args = parse_args(argv)
+    run_dir = (args.log_dir or Path('runs') / time.strftime('launch-%Y%m%d-%H%M%S')).resolve()
     try:
-        specs = load_graph(args.graph.resolve(), args)
+        specs = load_graph(args.graph.resolve(), args, run_dir)
         if not specs:
             raise GraphError('the graph has no nodes to start')
         env = build_env(args)
     except GraphError as e:
         print(f'[ttcx_launch] ERROR: {e}', file=sys.stderr, flush=True)
         return 2
-    run_dir = args.log_dir or Path('runs') / time.strftime('launch-%Y%m%d-%H%M%S')
     (run_dir / 'logs').mkdir(parents=True, exist_ok=True)
-    launcher = Launcher(specs, env, run_dir.resolve(), args.max_respawns, args.sigint_timeout,
+    launcher = Launcher(specs, env, run_dir, args.max_respawns, args.sigint_timeout,
                         color=sys.stdout.isatty())
     if args.dry_run:
         for s in specs:

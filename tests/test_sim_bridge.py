@@ -1,6 +1,7 @@
 """The SUMO bridge inside the graph, over DDS: a lockstep run reproduces from its seed, set-tilt
 and inject-incident validate their requests, and bad scenarios stop the bridge before SUMO."""
 
+import json
 import math
 import os
 import shutil
@@ -55,11 +56,17 @@ class Recorder:
 
 
 def lockstep_run(spawn, env, tmp_path, seed, tag):
+    # each run on its own domain: nothing of an earlier run (transient-local history of a node
+    # still shutting down) can reach this one
+    from ttcx_launch import pick_domain
+    env = dict(env, ROS_DOMAIN_ID=str(pick_domain()))
+    os.environ['ROS_DOMAIN_ID'] = env['ROS_DOMAIN_ID']
     rec = Recorder()
     try:
         proc, out = spawn(LAUNCH + ['--arg', f'seed={seed}', '--arg', 'begin_min=420.0',
                                     '--arg', 'end_min=432.0', '--log-dir', str(tmp_path / tag),
-                                    '--set', 'sumo_bridge.min_truth_subscribers=1'], env)
+                                    # the monitor and this recorder
+                                    '--set', 'sumo_bridge.min_truth_subscribers=2'], env)
         rec.spin_while(proc, 120)
         assert proc.wait(timeout=30) == 0, out.text()
         text = out.text()
@@ -70,10 +77,12 @@ def lockstep_run(spawn, env, tmp_path, seed, tag):
 
 
 def digest(truth, obs):
-    t = [(m.step, tuple(m.volumes), tuple(round(s, 9) if math.isfinite(s) else -1
-                                          for s in m.speeds)) for m in truth]
-    o = sorted((m.step, m.camera_id, m.orientation, m.slewing, tuple(m.link_ids),
-                tuple(m.counts)) for m in obs)
+    """What must be equal between two runs of one seed, keyed by step (and camera)."""
+    t = {m.step: (tuple(m.volumes), tuple(round(s, 9) if math.isfinite(s) else -1
+                                          for s in m.speeds)) for m in truth}
+    o = {(m.step, m.camera_id): (m.orientation, m.slewing, tuple(m.link_ids), tuple(m.counts))
+         for m in obs}
+    assert sorted(t) == list(range(12)) and len(o) == 72, 'the recorder missed messages'
     return t, o
 
 
@@ -90,8 +99,15 @@ def test_a_lockstep_run_through_the_graph_reproduces_from_its_seed(spawn, same_d
     cam1 = {0: {'1-2', '2-1'}, 1: {'1-70', '71-1'}, 2: {'1-8'}}
     assert all(set(m.link_ids) == cam1[m.orientation] for m in obs
                if m.camera_id == '1' and not m.slewing)
+    summary = json.loads((tmp_path / 'a' / 'summary.json').read_text())  # the monitor's
+    assert summary['steps'] == 12 and len(summary['hourly']) == 1
+    assert 0 < summary['hourly'][0]['obs_mape'] < 1 and (tmp_path / 'a' / 'summary.png').is_file()
     again = lockstep_run(spawn, same_domain, tmp_path, 3, 'b')
-    assert digest(truth, obs) == digest(again[0], again[1])
+    first, second = digest(truth, obs), digest(again[0], again[1])
+    for part, a, b in (('ground truth', first[0], second[0]), ('observations', first[1],
+                                                                second[1])):
+        diff = [k for k in a if a[k] != b[k]]
+        assert not diff, f'{part} differ between two runs of seed 3 at {diff[:5]}'
     other = lockstep_run(spawn, same_domain, tmp_path, 4, 'c')
     assert digest(truth, obs) != digest(other[0], other[1])
 

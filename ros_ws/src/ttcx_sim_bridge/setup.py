@@ -37,6 +37,7 @@ setup(
         'console_scripts': [
             'network_node = ttcx_sim_bridge.network_node:main',
             'sumo_bridge = ttcx_sim_bridge.bridge_node:main',
+            'monitor = ttcx_sim_bridge.monitor_node:main',
         ],
     },
 )

@@ -1,0 +1,119 @@
+"""Run summary of a simulated run (pure Python + numpy + matplotlib, no rclpy): what the cameras
+captured, how far the fused state was from the truth, where camera 1 looked.
+
+Fed step by step (by ``monitor_node`` or an in-process experiment) with the ground truth, the
+fused state and the cameras' orientations; ``write()`` leaves ``summary.json`` and
+``summary.png`` in the run folder.
+
+Metrics per hour k, the paper's Eq. obs-maemape and fu-maemape (L1 norms over links, averaged
+over the hour's steps; s the true volumes, a the joint action, s^c = s * a, s^f the fused state):
+
+- ObsMAE = mean ||s^c - s||_1 (volume the cameras missed), ObsMAPE = mean ||s^c - s||_1 / ||s||_1
+  (1 - ObsMAPE is the captured share);
+- FusionMAE = mean ||s^f - s||_1, FusionMAPE = mean ||s^f - s||_1 / ||s||_1
+  (links with no estimate yet count as 0).
+"""
+
+from dataclasses import dataclass, field
+import json
+from pathlib import Path
+from typing import Dict, List, Optional, Sequence
+
+import numpy as np
+
+
+@dataclass
+class RunSummary:
+    link_ids: Sequence[str]
+    step_s: float
+    truth: Dict[int, np.ndarray] = field(default_factory=dict)  # step -> [links] veh/h
+    fused: Dict[int, np.ndarray] = field(default_factory=dict)
+    observed: Dict[int, np.ndarray] = field(default_factory=dict)  # step -> [links] bool
+    orientations: Dict[str, Dict[int, int]] = field(default_factory=dict)  # camera -> step -> k
+    start_s: Optional[float] = None  # simulation time at the start of the first step
+
+    def add_truth(self, step: int, volumes, time_s: float):
+        self.truth[step] = np.asarray(volumes, dtype=np.float64)
+        if self.start_s is None or step == 0:
+            self.start_s = time_s - (step + 1) * self.step_s
+
+    def add_fused(self, step: int, volumes, observed_mask):
+        self.fused[step] = np.asarray(volumes, dtype=np.float64)
+        self.observed[step] = np.asarray(observed_mask, dtype=bool)
+
+    def add_orientation(self, camera_id: str, step: int, orientation: int):
+        self.orientations.setdefault(camera_id, {})[step] = int(orientation)
+
+    def steps(self) -> List[int]:
+        return sorted(set(self.truth) & set(self.fused))
+
+    def hourly(self) -> List[Dict]:
+        steps = self.steps()
+        if not steps:
+            return []
+        per_hour = max(1, int(round(3600 / self.step_s)))
+        rows = []
+        for h0 in range(0, len(steps), per_hour):
+            chunk = steps[h0:h0 + per_hour]
+            s = np.array([self.truth[t] for t in chunk])
+            f = np.array([self.fused[t] for t in chunk])
+            a = np.array([self.observed[t] for t in chunk])
+            total = s.sum(axis=1)
+            ok = total > 0
+            missed = (s * ~a).sum(axis=1)  # ||s^c - s||_1
+            ferr = np.abs(np.nan_to_num(f, nan=0.0) - s).sum(axis=1)  # ||s^f - s||_1
+            rows.append({
+                'hour': (self.start_s or 0.0) / 3600 + h0 * self.step_s / 3600,
+                'steps': len(chunk),
+                'obs_mae': _mean(missed), 'obs_mape': _mean(missed[ok] / total[ok]),
+                'fusion_mae': _mean(ferr), 'fusion_mape': _mean(ferr[ok] / total[ok]),
+                'network_volume': float(s.sum(axis=1).mean())})
+        return rows
+
+    def write(self, folder: Path, title: str = '') -> Dict:
+        folder.mkdir(parents=True, exist_ok=True)
+        rows = self.hourly()
+        summary = {'title': title, 'steps': len(self.steps()), 'step_s': self.step_s,
+                   'links': list(self.link_ids), 'hourly': rows}
+        (folder / 'summary.json').write_text(json.dumps(summary, indent=1))
+        if rows:
+            self.plot(folder / 'summary.png', rows, title)
+        return summary
+
+    def plot(self, path: Path, rows: List[Dict], title: str):
+        import matplotlib
+        matplotlib.use('Agg')
+        import matplotlib.pyplot as plt
+        hours = np.array([r['hour'] for r in rows]) + 0.5  # bars at the hour's middle
+        steps = self.steps()
+        t = [(self.start_s or 0.0) / 3600 + (k + 0.5) * self.step_s / 3600 for k in steps]
+        fig, ax = plt.subplots(3, 1, figsize=(10, 9), sharex=True)
+        ax[0].plot(t, [self.truth[k].sum() for k in steps], color='tab:green', lw=0.8,
+                   label='truth')
+        ax[0].plot(t, [np.nan_to_num(self.fused[k]).sum() for k in steps], color='tab:orange',
+                   lw=0.8, label='fused estimate')
+        ax[0].set_ylabel('network volume\n(sum of links, veh/h)')
+        ax[0].legend(loc='upper right', fontsize=8)
+        w = 0.38
+        ax[1].bar(hours - w / 2, [100 * r['obs_mape'] for r in rows], w,
+                  label='ObsMAPE (volume the cameras missed)')
+        ax[1].bar(hours + w / 2, [100 * r['fusion_mape'] for r in rows], w, label='FusionMAPE')
+        ax[1].set_ylabel('% of network volume')
+        ax[1].legend(loc='upper right', fontsize=8)
+        cam = sorted(self.orientations)[0] if self.orientations else None
+        if cam is not None:
+            ks = sorted(self.orientations[cam])
+            tk = [(self.start_s or 0.0) / 3600 + k * self.step_s / 3600 for k in ks]
+            ax[2].step(tk, [self.orientations[cam][k] for k in ks], where='post')
+            ax[2].set_ylabel(f'camera {cam}\norientation')
+            ax[2].set_yticks(sorted(set(self.orientations[cam].values())))
+        ax[2].set_xlabel('hour of day')
+        fig.suptitle(title or 'TTC-X run')
+        fig.tight_layout()
+        fig.savefig(path, dpi=90)
+        plt.close(fig)
+
+
+def _mean(x) -> float:
+    x = np.asarray(x, dtype=np.float64)
+    return float(x.mean()) if x.size else float('nan')

@@ -1,0 +1,77 @@
+"""Monitor node: records the ground truth, the fused state and the camera actions of a simulated
+run and, when the graph shuts down, writes ``summary.json`` and ``summary.png`` (hourly ObsMAPE,
+FusionMAPE, network volume, camera 1's orientation) into ``output_dir``. The metrics and the plot
+are ``ttcx_sim_bridge.monitor``.
+"""
+
+from pathlib import Path
+import sys
+
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.node import Node
+from ttcx_msgs.msg import CameraObservation, LinkState, NetworkDescription
+
+from . import ros_io
+from .monitor import RunSummary
+
+
+class Monitor(Node):
+
+    def __init__(self):
+        super().__init__('monitor')
+        self.declare_parameter('output_dir', 'runs/latest', ParameterDescriptor(
+            description='folder for summary.json and summary.png'))
+        self.declare_parameter('title', '', ParameterDescriptor(description='plot title'))
+        self.summary = None
+        self.written = False
+        self.create_subscription(NetworkDescription, ros_io.TOPIC_NETWORK, self.on_network,
+                                 ros_io.QOS_LATCHED)
+
+    def on_network(self, msg: NetworkDescription):
+        if self.summary is not None:
+            return
+        self.summary = RunSummary(link_ids=[lk.id for lk in msg.links], step_s=msg.step_s)
+        # subscribed once the network is known; the bridge can wait for this ground-truth
+        # subscriber (min_truth_subscribers) so that no step is missed
+        self.create_subscription(LinkState, ros_io.TOPIC_FUSED_STATE, self.on_fused,
+                                 ros_io.QOS_STEP)
+        self.create_subscription(CameraObservation, ros_io.TOPIC_OBSERVATIONS, self.on_obs,
+                                 ros_io.QOS_STEP)
+        self.create_subscription(LinkState, ros_io.TOPIC_GROUND_TRUTH, self.on_truth,
+                                 ros_io.QOS_STEP)
+
+    def on_truth(self, msg: LinkState):
+        stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        self.summary.add_truth(msg.step, msg.volumes, stamp)
+
+    def on_fused(self, msg: LinkState):
+        self.summary.add_fused(msg.step, msg.volumes,
+                               [s == LinkState.STATUS_OBSERVED for s in msg.statuses])
+
+    def on_obs(self, msg: CameraObservation):
+        self.summary.add_orientation(msg.camera_id, msg.step, msg.orientation)
+
+    def write(self):
+        if self.written or self.summary is None:
+            return
+        self.written = True
+        out = self.get_parameter('output_dir').value
+        s = self.summary.write(Path(out), self.get_parameter('title').value)
+        rows = s['hourly']
+        if rows:
+            mean = {k: sum(r[k] for r in rows) / len(rows)
+                    for k in ('obs_mape', 'fusion_mape', 'network_volume')}
+            # printed, not logged: this runs while the node shuts down (no /rosout any more)
+            print(
+                f'{s["steps"]} steps: mean ObsMAPE {100 * mean["obs_mape"]:.1f} %, '
+                f'FusionMAPE {100 * mean["fusion_mape"]:.1f} %, network volume '
+                f'{mean["network_volume"]:.0f} veh/h; wrote {out}/summary.json and summary.png',
+                flush=True)
+
+    def destroy_node(self):
+        self.write()
+        super().destroy_node()
+
+
+def main(args=None):
+    sys.exit(ros_io.run(Monitor, args))
