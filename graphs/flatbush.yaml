@@ -12,7 +12,7 @@ args:
   end_min: 1440.0      # simulated end (a whole day by default)
   mode: lockstep       # lockstep | free_run
 cameras: ["1", "2", "3", "4", "5", "6"]
-use_sim_time: false
+use_sim_time: false   # per node below: the bridge publishes /clock, the others follow it
 nodes:
   - name: sumo_bridge
     package: ttcx_sim_bridge
@@ -25,13 +25,15 @@ nodes:
     package: ttcx_predictor
     executable: predictor_node
     params: [ttcx_predictor/predictor.yaml]
+    parameters: {use_sim_time: true}
   - name: monitor      # writes summary.json / summary.png into the run folder at the end
     package: ttcx_sim_bridge
     executable: monitor
-    parameters: {output_dir: "${run_dir}", title: "TTC-X on ${scenario}, seed ${seed}"}
+    parameters: {output_dir: "${run_dir}", title: "TTC-X on ${scenario}, seed ${seed}",
+                 use_sim_time: true}
   - name: controller_${camera}
     per_camera: true
     package: ttcx_controller
     executable: controller_node
     params: [ttcx_controller/controller.yaml]
-    parameters: {camera_id: "${camera}", seed: "${seed}"}
+    parameters: {camera_id: "${camera}", seed: "${seed}", use_sim_time: true}

@@ -5,7 +5,7 @@ sumo_bridge:
     step_s: 60.0              # control step [s]
     begin_min: 0.0            # start, minutes after midnight
     end_min: 1440.0           # end, minutes after midnight
-    peak_inflow: 3000.0       # network inflow at the peak hours [veh/h]
+    peak_inflow: 2400.0       # network inflow at the peak hours [veh/h]
     meso: false               # mesoscopic model (faster, coarser)
     mode: lockstep            # lockstep (experiments) | free_run (demos)
     real_time_factor: 60.0    # free_run: simulated seconds per wall second (0 = flat out)

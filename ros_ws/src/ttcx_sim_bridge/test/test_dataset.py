@@ -11,7 +11,7 @@ from ttcx_sim_bridge.dataset import day_is_complete, generate, main, read_day
 
 def make(out, days=2, workers=2, **kw):
     args = dict(scenario='flatbush', out=out, days=days, workers=workers, seed=7, step_s=60.0,
-                meso=False, closure_prob=1.0, peak_inflow=3000.0, progress=False,
+                meso=False, closure_prob=1.0, peak_inflow=2400.0, progress=False,
                 begin_s=7 * 3600.0, end_s=7 * 3600.0 + 600.0)
     args.update(kw)
     return generate(**args)

@@ -63,7 +63,7 @@ class Bridge(Node):
         p('step_s', 60.0, ParameterDescriptor(description='control step [s]'))
         p('begin_min', 0.0, ParameterDescriptor(description='start, minutes after midnight'))
         p('end_min', 1440.0, ParameterDescriptor(description='end, minutes after midnight'))
-        p('peak_inflow', 3000.0, ParameterDescriptor(description='peak network inflow [veh/h]'))
+        p('peak_inflow', 2400.0, ParameterDescriptor(description='peak network inflow [veh/h]'))
         p('meso', False, ParameterDescriptor(description='mesoscopic SUMO model'))
         p('mode', 'lockstep', ParameterDescriptor(description='lockstep | free_run'))
         p('real_time_factor', 60.0, ParameterDescriptor(
@@ -143,7 +143,8 @@ class Bridge(Node):
         self.deadline = time.monotonic() + self.get_parameter('startup_timeout_s').value
         rtf = float(self.get_parameter('real_time_factor').value)
         period = 0.001 if self.mode == 'lockstep' or rtf <= 0 else step_s / rtf
-        self.create_timer(period, self.on_timer)
+        # the bridge drives /clock itself: its loop always runs on the wall clock
+        self.create_timer(period, self.on_timer, clock=ros_io.WALL_CLOCK)
         self.get_logger().info(
             f'SUMO {"meso" if config.meso else "micro"} twin of {self.net.name!r} started: '
             f'{len(self.net.links)} links, {len(self.net.cameras)} cameras, seed {config.seed}, '

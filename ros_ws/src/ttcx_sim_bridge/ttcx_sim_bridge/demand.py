@@ -26,7 +26,7 @@ HOURLY_PROFILE = (0.45, 0.38, 0.34, 0.33, 0.36, 0.48, 0.66, 0.88, 1.00, 0.90, 0.
 
 @dataclass(frozen=True)
 class DemandConfig:
-    peak_inflow: float = 3000.0  # veh/h entering the network at the peak hours
+    peak_inflow: float = 2400.0  # veh/h entering the network at the peak hours (see README)
     slice_s: float = 900.0  # flows are piecewise constant over slices of this length
     day_sigma: float = 0.08  # day-to-day multiplier ~ N(1, day_sigma)
     slice_sigma: float = 0.05  # per-slice noise ~ N(1, slice_sigma)

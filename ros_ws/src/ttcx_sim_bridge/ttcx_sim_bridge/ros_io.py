@@ -7,9 +7,14 @@ import sys
 from typing import Callable
 
 import rclpy
+from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+# Timers of the graph's own machinery (lockstep polling, retries) run on this clock, so that they
+# keep running under use_sim_time while /clock waits for them.
+WALL_CLOCK = Clock(clock_type=ClockType.STEADY_TIME)
 
 NS = '/ttcx'
 TOPIC_NETWORK = f'{NS}/network'  # ttcx_msgs/NetworkDescription, latched

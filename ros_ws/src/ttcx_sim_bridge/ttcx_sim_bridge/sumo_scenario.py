@@ -63,7 +63,7 @@ def build_net(net: Network, out_dir: Path) -> Path:
     edg.write_text(xml['edg'])
     out = out_dir / f'{net.name}.net.xml'
     cmd = [sumo_binary('netconvert'), '--node-files', str(nod), '--edge-files', str(edg),
-           '--output-file', str(out), '--no-turnarounds', 'true', '--tls.default-type', 'static',
+           '--output-file', str(out), '--no-turnarounds', 'true', '--tls.default-type', 'actuated',
            '--junctions.corner-detail', '0', '--no-internal-links', 'false',
            '--output.street-names', 'false', '--offset.disable-normalization', 'true',
            '--no-warnings', 'true']

@@ -111,8 +111,9 @@ class SumoSim:
         self.total_teleports = 0
         self.total_arrived = 0
         self.diverted = 0  # vehicles sent to another exit by a closure
-        self.stuck = 0  # vehicles that could not be diverted (they wait or teleport)
+        self.stuck = 0  # could not be diverted: already committed to the link, or no exit left
         self.total_loaded = 0
+        self._pending: Dict[str, List[int]] = {}  # full closures waiting for in-junction vehicles
         self.total_departed = 0
         self._kinds = {n.id: n.kind for n in net.nodes}
 
@@ -206,6 +207,8 @@ class SumoSim:
                 self.sumo.simulationStep()
             except Exception as e:  # noqa: BLE001
                 raise SimError(f'SUMO failed at t={self.time_s:.0f} s: {e}') from e
+            if self._pending:
+                self._apply_pending()
             teleports += sim.getStartingTeleportNumber()
             self.total_arrived += sim.getArrivedNumber()
             self.total_loaded += sim.getLoadedNumber()
@@ -246,19 +249,52 @@ class SumoSim:
         if bad:
             raise ValueError(f'link {link_id} has lanes 0..{total - 1}; got {bad}')
         edge = self.edges[i]
-        for x in idx:
-            self.sumo.lane.setDisallowed(f'{edge}_{x}', ['all'])
+        self._disallow(edge, idx)
         self.closed.setdefault(link_id, set()).update(idx)
         if len(self.closed[link_id]) >= total:
-            self._reroute_around(edge)
+            self._reroute_around(edge)  # routes are computed now, with the link closed
+            if self._occupied(edge):
+                # vehicles on the link, or inside the junction on their way into it, cannot turn
+                # back: let them drive out, and shut the lanes as soon as the link is empty
+                self._allow(edge, idx)
+                self._pending[edge] = idx
         return idx
+
+    def _disallow(self, edge: str, lanes):
+        for x in lanes:
+            self.sumo.lane.setDisallowed(f'{edge}_{x}', ['all'])
+
+    def _allow(self, edge: str, lanes):
+        for x in lanes:
+            self.sumo.lane.setDisallowed(f'{edge}_{x}', [])
+
+    def _committed(self, edge: str) -> List[str]:
+        """Vehicles on a junction's internal lane whose next edge is ``edge``."""
+        v = self.sumo.vehicle
+        out = []
+        for vid in v.getIDList():
+            if v.getRoadID(vid).startswith(':'):
+                route, at = v.getRoute(vid), v.getRouteIndex(vid)
+                if at + 1 < len(route) and route[at + 1] == edge:
+                    out.append(vid)
+        return out
+
+    def _occupied(self, edge: str) -> bool:
+        return self.sumo.edge.getLastStepVehicleNumber(edge) > 0 or bool(self._committed(edge))
+
+    def _apply_pending(self):
+        for edge, lanes in list(self._pending.items()):
+            if not self._occupied(edge):
+                del self._pending[edge]
+                self._disallow(edge, lanes)
+                self._reroute_around(edge)  # anyone routed onto it in the meantime
 
     def reopen(self, link_id: str, lanes: Sequence[int] = ()):
         i = self._link(link_id)
         edge = self.edges[i]
         idx = sorted(set(lanes)) if lanes else sorted(self.closed.get(link_id, ()))
-        for x in idx:
-            self.sumo.lane.setDisallowed(f'{edge}_{x}', [])
+        self._pending.pop(edge, None)
+        self._allow(edge, idx)
         left = self.closed.get(link_id, set()) - set(idx)
         if left:
             self.closed[link_id] = left
@@ -285,18 +321,20 @@ class SumoSim:
             at = v.getRouteIndex(vid)
             if edge not in route[at + 1:]:
                 continue
-            best = None
+            options = []
             for ex in exits:
-                r = self.sumo.simulation.findRoute(route[at], ex)
-                if r.edges and edge not in r.edges and (best is None or
-                                                        r.travelTime < best[0]):
-                    best = (r.travelTime, ex)
-            if best is not None:
+                r = self.sumo.simulation.findRoute(route[at], ex, vType=v.getTypeID(vid))
+                if r.edges and edge not in r.edges:
+                    options.append((r.travelTime, ex))
+            for _, ex in sorted(options):
                 try:
-                    v.changeTarget(vid, best[1])
+                    v.changeTarget(vid, ex)  # SUMO checks the vehicle can reach it from its lane
                     self.diverted += 1
-                except Exception:  # noqa: BLE001 - e.g. mid-junction: it stays and waits
-                    self.stuck += 1
+                    break
+                except Exception:  # noqa: BLE001 - libsumo's TraCIException: try the next exit
+                    continue
+            else:
+                self.stuck += 1  # it waits at the closure (and may be teleported by SUMO)
 
     def _is_boundary(self, node_id: str) -> bool:
         return self._kinds.get(node_id) == 'boundary'

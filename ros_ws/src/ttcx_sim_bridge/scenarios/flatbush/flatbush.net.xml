@@ -1,6 +1,6 @@
 <?xml version="1.0" encoding="UTF-8"?>
 
-<!-- generated on 2026-12-13T01:19:22.952280+00:00 by Eclipse SUMO netconvert 1.28.0
+<!-- generated on 2026-12-13T01:48:38.092199+00:00 by Eclipse SUMO netconvert 1.28.0
 <netconvertConfiguration xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance" xsi:noNamespaceSchemaLocation="http://sumo.dlr.de/xsd/netconvertConfiguration.xsd">
 
     <input>
@@ -18,7 +18,7 @@
     </processing>
 
     <tls_building>
-        <tls.default-type value="static"/>
+        <tls.default-type value="actuated"/>
     </tls_building>
 
     <junctions>
@@ -238,44 +238,44 @@
         <lane id="9-2_0" index="0" speed="11.18" length="215.41" shape="-200.59,328.51 -13.91,253.84"/>
     </edge>
 
-    <tlLogic id="1" type="static" programID="0" offset="0">
-        <phase duration="37" state="GrrrGGGGggg"/>
+    <tlLogic id="1" type="actuated" programID="0" offset="0">
+        <phase duration="37" state="GrrrGGGGggg" minDur="5" maxDur="50"/>
         <phase duration="3"  state="yrrryyyyggg"/>
-        <phase duration="6"  state="rrrrrrrrGGG"/>
+        <phase duration="6"  state="rrrrrrrrGGG" minDur="5" maxDur="50"/>
         <phase duration="3"  state="rrrrrrrryyy"/>
         <phase duration="1"  state="rrrrrrrrrrr"/>
-        <phase duration="36" state="GGGGGrrrrrr"/>
+        <phase duration="36" state="GGGGGrrrrrr" minDur="5" maxDur="50"/>
         <phase duration="3"  state="yyyyyrrrrrr"/>
         <phase duration="1"  state="rrrrrrrrrrr"/>
     </tlLogic>
-    <tlLogic id="2" type="static" programID="0" offset="0">
-        <phase duration="27" state="GGGGGGGgrrrrr"/>
+    <tlLogic id="2" type="actuated" programID="0" offset="0">
+        <phase duration="27" state="GGGGGGGgrrrrr" minDur="5" maxDur="50"/>
         <phase duration="3"  state="yyyyyyyyrrrrr"/>
-        <phase duration="27" state="rrrrrrrrrrGGG"/>
+        <phase duration="27" state="rrrrrrrrrrGGG" minDur="5" maxDur="50"/>
         <phase duration="3"  state="rrrrrrrrrryyy"/>
-        <phase duration="27" state="GrrrrrrrGGrrr"/>
+        <phase duration="27" state="GrrrrrrrGGrrr" minDur="5" maxDur="50"/>
         <phase duration="3"  state="Grrrrrrryyrrr"/>
     </tlLogic>
-    <tlLogic id="3" type="static" programID="0" offset="0">
-        <phase duration="42" state="GGrr"/>
+    <tlLogic id="3" type="actuated" programID="0" offset="0">
+        <phase duration="42" state="GGrr" minDur="5" maxDur="50"/>
         <phase duration="3"  state="yyrr"/>
-        <phase duration="42" state="rrGG"/>
+        <phase duration="42" state="rrGG" minDur="5" maxDur="50"/>
         <phase duration="3"  state="rryy"/>
     </tlLogic>
-    <tlLogic id="4" type="static" programID="0" offset="0">
-        <phase duration="82" state="GGGgGGGG"/>
+    <tlLogic id="4" type="actuated" programID="0" offset="0">
+        <phase duration="82" state="GGGgGGGG" minDur="5" maxDur="50"/>
         <phase duration="3"  state="yyyyyyyy"/>
         <phase duration="5"  state="rrrrrrrr"/>
     </tlLogic>
-    <tlLogic id="5" type="static" programID="0" offset="0">
-        <phase duration="82" state="GGGG"/>
+    <tlLogic id="5" type="actuated" programID="0" offset="0">
+        <phase duration="82" state="GGGG" minDur="5" maxDur="50"/>
         <phase duration="3"  state="yyyy"/>
         <phase duration="5"  state="rrrr"/>
     </tlLogic>
-    <tlLogic id="6" type="static" programID="0" offset="0">
-        <phase duration="42" state="GGGrrrrGGG"/>
+    <tlLogic id="6" type="actuated" programID="0" offset="0">
+        <phase duration="42" state="GGGrrrrGGG" minDur="5" maxDur="50"/>
         <phase duration="3"  state="yyyrrrryyy"/>
-        <phase duration="42" state="rrrGGGGrrr"/>
+        <phase duration="42" state="rrrGGGGrrr" minDur="5" maxDur="50"/>
         <phase duration="3"  state="rrryyyyrrr"/>
     </tlLogic>
 
