@@ -8,9 +8,9 @@ import os
 
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument
+from launch.actions import DeclareLaunchArgument, Shutdown
 from launch.substitutions import LaunchConfiguration
-from launch_ros.actions import Node, SetParameter
+from launch_ros.actions import Node
 
 
 def generate_launch_description():
@@ -20,22 +20,26 @@ def generate_launch_description():
     scenario = LaunchConfiguration('scenario')
     seed = LaunchConfiguration('seed')
     cameras = ['1', '2', '3', '4', '5', '6']
+    sim_time = {'use_sim_time': True}  # the bridge publishes /clock; everything else follows it
     actions = [
         DeclareLaunchArgument('scenario', default_value='flatbush',
-                              description='shipped scenario name or network YAML path'),
+                              description='shipped scenario name, network YAML or .sumocfg'),
         DeclareLaunchArgument('seed', default_value='0', description='run seed'),
-        DeclareLaunchArgument('use_sim_time', default_value='false',
-                              description='follow /clock from the simulator'),
-        SetParameter('use_sim_time', LaunchConfiguration('use_sim_time')),
-        Node(package='ttcx_sim_bridge', executable='network_node', name='network',
-             parameters=[cfg('ttcx_sim_bridge', 'network.yaml'), {'scenario': scenario}],
-             respawn=True),
+        DeclareLaunchArgument('mode', default_value='lockstep',
+                              description='lockstep (reproducible) or free_run'),
+        Node(package='ttcx_sim_bridge', executable='sumo_bridge', name='sumo_bridge',
+             parameters=[cfg('ttcx_sim_bridge', 'sumo_bridge.yaml'),
+                         {'scenario': scenario, 'seed': seed,
+                          'mode': LaunchConfiguration('mode'), 'min_truth_subscribers': 1}],
+             on_exit=Shutdown()),
         Node(package='ttcx_predictor', executable='predictor_node', name='predictor',
-             parameters=[cfg('ttcx_predictor', 'predictor.yaml')]),
+             parameters=[cfg('ttcx_predictor', 'predictor.yaml'), sim_time]),
+        Node(package='ttcx_sim_bridge', executable='monitor', name='monitor',
+             parameters=[{'output_dir': 'runs/latest', 'use_sim_time': True}]),
     ]
     actions += [Node(package='ttcx_controller', executable='controller_node',
                      name=f'controller_{c}',
                      parameters=[cfg('ttcx_controller', 'controller.yaml'),
-                                 {'camera_id': c, 'seed': seed}])
+                                 {'camera_id': c, 'seed': seed}, sim_time])
                 for c in cameras]
     return LaunchDescription(actions)
