@@ -199,3 +199,36 @@ def test_the_bridge_runs_a_users_sumocfg_with_automatic_cameras(spawn, ros_env, 
     text = out.text()
     assert "twin of 'grid3' started: 24 links, 2 cameras" in text
     assert 'done: 4 steps' in text
+
+
+def test_lockstep_goes_on_without_a_silent_controller_and_says_so(spawn, ros_env, tmp_path):
+    """Controller 6 never starts: after lockstep_timeout_s the camera keeps its orientation."""
+    only = 'sumo_bridge,predictor,' + ','.join(f'controller_{c}' for c in '12345')
+    proc, out = spawn(LAUNCH + ['--only', only, '--arg', 'begin_min=420.0',
+                                '--arg', 'end_min=423.0', '--set',
+                                'sumo_bridge.min_truth_subscribers=0', '--set',
+                                'sumo_bridge.startup_timeout_s=3.0', '--set',
+                                'sumo_bridge.lockstep_timeout_s=0.3',
+                                '--log-dir', str(tmp_path)], ros_env)
+    assert proc.wait(timeout=120) == 0, out.text()
+    text = out.text()
+    assert 'startup_timeout_s passed before every controller connected' in text
+    assert "no decision from cameras ['6'] within lockstep_timeout_s" in text
+    assert 'lockstep timeouts 2' in text  # steps 1 and 2 (step 0 needs no decision)
+
+
+def test_closures_from_an_incidents_file_are_applied_on_time(spawn, ros_env, tmp_path):
+    f = tmp_path / 'incidents.yaml'
+    f.write_text('incidents:\n  - {link: "2-1", lanes: [], start_min: 421, duration_min: 2}\n')
+    proc, out = spawn([bridge_exe(), '--ros-args', '-p', f'incidents_file:={f}',
+                       '-p', 'mode:=free_run', '-p', 'real_time_factor:=0.0',
+                       '-p', 'begin_min:=420.0', '-p', 'end_min:=425.0'], ros_env)
+    assert proc.wait(timeout=60) == 0, out.text()
+    text = out.text()
+    assert 'link 2-1 lanes [0, 1, 2] closed at 25260 s for 2 min' in text
+    assert 'link 2-1 reopened at 25380 s' in text
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('incidents:\n  - {link: "2-9", start_min: 421, duration_min: 2}\n')
+    proc, out = spawn([bridge_exe(), '--ros-args', '-p', f'incidents_file:={bad}'], ros_env)
+    assert proc.wait(timeout=60) == 2
+    assert "unknown link '2-9'" in out.text()
