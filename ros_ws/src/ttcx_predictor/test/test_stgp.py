@@ -1,0 +1,70 @@
+"""STGP building blocks: shapes, the paper's graph convolution, causality of the decoder."""
+
+import math
+
+import pytest
+import torch
+
+from ttcx_predictor.stgp import ConvAttention, GraphConv, normalized_adjacency, STGP
+
+B, K, N, D = 2, 12, 4, 8
+A = [[0, 1, 0, 0], [0, 0, 1, 1], [1, 0, 0, 0], [0, 0, 0, 0]]  # a tiny directed link graph
+
+
+def test_normalized_adjacency_adds_self_loops_and_normalises_rows():
+    a = normalized_adjacency(A)
+    assert torch.allclose(a.sum(1), torch.ones(N))
+    assert a[3, 3] == 1.0 and a[1, 1] == pytest.approx(1 / 3)
+    with pytest.raises(ValueError, match='square'):
+        normalized_adjacency([[0, 1]])
+
+
+def test_graph_conv_is_sigma_of_adjacency_times_learned_s_times_h_w():
+    torch.manual_seed(0)
+    g = GraphConv(D, A)
+    h = torch.randn(B, K, N, D)
+    s = torch.softmax(h @ h.transpose(-1, -2) / math.sqrt(D), dim=-1)
+    expected = torch.nn.functional.gelu((normalized_adjacency(A) * s) @ h @ g.weight.weight.T)
+    assert torch.allclose(g(h), expected, atol=1e-6)
+    # the propagation only follows the link graph: link 3 feeds nothing, so its row of
+    # (D^-1 A~) (.) S has its self-loop alone
+    assert ((normalized_adjacency(A) * s)[..., 3, :3] == 0).all()
+
+
+def test_causal_conv_attention_never_looks_ahead():
+    torch.manual_seed(0)
+    att = ConvAttention(D, heads=2, kernel=3)
+    x = torch.randn(B, K, N, D)
+    y = x.clone()
+    y[:, 7:] += 3.0
+    out_x = att(x, x, x, causal=True)
+    out_y = att(y, y, y, causal=True)
+    assert torch.allclose(out_x[:, :7], out_y[:, :7], atol=1e-6)
+    assert not torch.allclose(out_x[:, 7:], out_y[:, 7:])
+    with pytest.raises(ValueError, match='divisible'):
+        ConvAttention(6, heads=4)
+
+
+def test_stgp_shapes_and_autoregressive_predict_matches_teacher_forcing_on_its_own_output():
+    torch.manual_seed(0)
+    m = STGP(A, horizon=K, d_model=D, heads=2, layers=1).eval()
+    x = torch.randn(B, K, N, 2)
+    xt, yt = torch.randn(B, K, 2), torch.randn(B, K, 2)
+    y_in = torch.randn(B, K, N, 1)
+    assert m(x, xt, y_in, yt).shape == (B, K, N)
+    pred = m.predict(x, xt, yt)
+    assert pred.shape == (B, K, N)
+    # feeding the prediction back as the decoder input reproduces it (causal decoder)
+    again = m(x, xt, torch.cat([x[:, -1:, :, :1], pred[:, :-1, :, None]], 1), yt)
+    assert torch.allclose(pred, again, atol=1e-5)
+
+
+def test_the_observed_mask_is_an_input():
+    torch.manual_seed(0)
+    m = STGP(A, horizon=K, d_model=D, heads=2, layers=1).eval()
+    x = torch.randn(B, K, N, 2)
+    xt, yt = torch.randn(B, K, 2), torch.randn(B, K, 2)
+    y_in = torch.randn(B, K, N, 1)
+    x2 = x.clone()
+    x2[..., 1] = 1 - x2[..., 1]
+    assert not torch.allclose(m(x, xt, y_in, yt), m(x2, xt, y_in, yt))

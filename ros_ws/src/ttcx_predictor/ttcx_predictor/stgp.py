@@ -1,0 +1,214 @@
+"""STGP: the Spatial-Temporal Graph Predictor of the TTC-X paper, in plain torch (no rclpy, no
+torch_sparse / PyG).
+
+An encoder-decoder transformer over K past steps of every link's state -> K future steps, whose
+layers combine
+
+- a graph convolution kernel on the **link** adjacency (link (i, j) feeds (j, k)) with a learned
+  spatial weight matrix (paper Eq. "SA matrix")::
+
+      S = softmax(H H^T / sqrt(d_model))                       # [links, links], per step
+      GCN(H) = sigma(((D~^-1 A~) (.) S) H W),   A~ = A + I
+
+- multi-head attention over time whose query and key projections are 2D convolutions (local
+  temporal trend), the value a linear projection (paper Eq. "conv2d multi-head"); the decoder
+  has masked self-attention and cross-attention to the encoder.
+
+Inputs are fused partial observations, so the observed mask is an input feature too: the model
+learns to impute. Tensor layout everywhere: ``[batch, steps, links, features]``.
+"""
+
+import math
+from typing import Optional, Sequence
+
+import torch
+from torch import nn
+import torch.nn.functional as F
+
+
+def normalized_adjacency(adjacency: Sequence[Sequence[float]]) -> torch.Tensor:
+    """D~^-1 A~ with A~ = A + I (row-normalised, so a directed graph needs no symmetric D)."""
+    a = torch.as_tensor(adjacency, dtype=torch.float32)
+    if a.ndim != 2 or a.shape[0] != a.shape[1]:
+        raise ValueError(f'adjacency must be square, got {tuple(a.shape)}')
+    a = a + torch.eye(a.shape[0])
+    return a / a.sum(dim=1, keepdim=True)
+
+
+class GraphConv(nn.Module):
+    """Graph convolution with the learned spatial weight matrix S (one layer).
+
+    :param d_model: feature size of H
+    :param adjacency: [links, links] 0/1 link adjacency A (without self-loops)
+    """
+
+    def __init__(self, d_model: int, adjacency):
+        super().__init__()
+        self.register_buffer('a_norm', normalized_adjacency(adjacency))
+        self.weight = nn.Linear(d_model, d_model, bias=False)
+        self.d_model = d_model
+        self.reset_parameters()
+
+    def reset_parameters(self):
+        nn.init.xavier_uniform_(self.weight.weight)
+
+    def forward(self, h: torch.Tensor) -> torch.Tensor:
+        """:param h: [batch, steps, links, d_model] -> same shape."""
+        s = torch.softmax(h @ h.transpose(-1, -2) / math.sqrt(self.d_model), dim=-1)
+        return F.gelu((self.a_norm * s) @ self.weight(h))
+
+
+class ConvAttention(nn.Module):
+    """Multi-head attention over time with 2D-convolution Q and K projections.
+
+    The convolutions run over (time, link) with a (kernel, 1) kernel, so each query/key sees a
+    local window of ``kernel`` steps of its own link; attention is per link over time.
+    Causal convolutions (left padding) keep the decoder's masked self-attention causal.
+
+    :param d_model: model size; :param heads: h; :param kernel: temporal kernel length
+    """
+
+    def __init__(self, d_model: int, heads: int, kernel: int = 3):
+        super().__init__()
+        if d_model % heads:
+            raise ValueError(f'd_model {d_model} must be divisible by heads {heads}')
+        self.heads, self.d_k, self.kernel = heads, d_model // heads, kernel
+        self.q_conv = nn.Conv2d(d_model, d_model, (kernel, 1))
+        self.k_conv = nn.Conv2d(d_model, d_model, (kernel, 1))
+        self.v_proj = nn.Linear(d_model, d_model)
+        self.out = nn.Linear(d_model, d_model)
+
+    def _conv(self, conv: nn.Conv2d, x: torch.Tensor) -> torch.Tensor:
+        # x: [b, t, n, d] -> [b, d, t, n], causal pad on time, conv, back to [b, t, n, d]
+        y = F.pad(x.permute(0, 3, 1, 2), (0, 0, self.kernel - 1, 0))
+        return conv(y).permute(0, 2, 3, 1)
+
+    def forward(self, q: torch.Tensor, k: torch.Tensor, v: torch.Tensor,
+                causal: bool = False) -> torch.Tensor:
+        """:param q: [b, tq, n, d]; :param k, v: [b, tk, n, d]; :return: [b, tq, n, d]"""
+        b, tq, n, d = q.shape
+        tk = k.shape[1]
+
+        def split(x, t):  # [b, t, n, d] -> [b, n, heads, t, d_k]
+            return x.reshape(b, t, n, self.heads, self.d_k).permute(0, 2, 3, 1, 4)
+
+        qh = split(self._conv(self.q_conv, q), tq)
+        kh = split(self._conv(self.k_conv, k), tk)
+        vh = split(self.v_proj(v), tk)
+        mask = None
+        if causal:
+            mask = torch.ones(tq, tk, dtype=torch.bool, device=q.device).tril()
+        att = F.scaled_dot_product_attention(qh, kh, vh, attn_mask=mask)
+        return self.out(att.permute(0, 3, 1, 2, 4).reshape(b, tq, n, d))
+
+
+class EncoderLayer(nn.Module):
+    def __init__(self, d_model, heads, adjacency, kernel, dropout):
+        super().__init__()
+        self.att = ConvAttention(d_model, heads, kernel)
+        self.gcn = GraphConv(d_model, adjacency)
+        self.ff = nn.Sequential(nn.Linear(d_model, 2 * d_model), nn.GELU(),
+                                nn.Linear(2 * d_model, d_model))
+        self.norms = nn.ModuleList(nn.LayerNorm(d_model) for _ in range(3))
+        self.drop = nn.Dropout(dropout)
+
+    def forward(self, x):
+        """:param x: [b, t, n, d] -> same."""
+        x = self.norms[0](x + self.drop(self.att(x, x, x)))
+        x = self.norms[1](x + self.drop(self.gcn(x)))
+        return self.norms[2](x + self.drop(self.ff(x)))
+
+
+class DecoderLayer(nn.Module):
+    def __init__(self, d_model, heads, adjacency, kernel, dropout):
+        super().__init__()
+        self.self_att = ConvAttention(d_model, heads, kernel)
+        self.cross_att = ConvAttention(d_model, heads, kernel)
+        self.gcn = GraphConv(d_model, adjacency)
+        self.ff = nn.Sequential(nn.Linear(d_model, 2 * d_model), nn.GELU(),
+                                nn.Linear(2 * d_model, d_model))
+        self.norms = nn.ModuleList(nn.LayerNorm(d_model) for _ in range(4))
+        self.drop = nn.Dropout(dropout)
+
+    def forward(self, y, memory):
+        """:param y: [b, ty, n, d] decoder input; :param memory: [b, tx, n, d] -> [b, ty, n, d]"""
+        y = self.norms[0](y + self.drop(self.self_att(y, y, y, causal=True)))
+        y = self.norms[1](y + self.drop(self.cross_att(y, memory, memory)))
+        y = self.norms[2](y + self.drop(self.gcn(y)))
+        return self.norms[3](y + self.drop(self.ff(y)))
+
+
+class STGP(nn.Module):
+    """Spatial-Temporal Graph Predictor (TTC-X paper, Sec. "Spatial-Temporal Graph Predictor").
+
+    :param adjacency: [links, links] link adjacency A (0/1, no self-loops)
+    :param horizon: K, steps in and out (paper: 12 five-minute steps)
+    :param d_model: model size (paper: 64); :param heads: attention heads (paper: 8)
+    :param layers: encoder and decoder layers; :param kernel: temporal conv kernel of Q/K
+    :param in_features: features per link and step: the normalised value and the observed mask
+    """
+
+    def __init__(self, adjacency, horizon: int = 12, d_model: int = 64, heads: int = 8,
+                 layers: int = 2, kernel: int = 3, dropout: float = 0.1, in_features: int = 2,
+                 time_features: int = 2):
+        super().__init__()
+        self.horizon = horizon
+        self.n_links = len(adjacency)
+        self.config = dict(horizon=horizon, d_model=d_model, heads=heads, layers=layers,
+                           kernel=kernel, dropout=dropout, in_features=in_features,
+                           time_features=time_features)
+        self.embed_x = nn.Linear(in_features + time_features, d_model)
+        self.embed_y = nn.Linear(1 + time_features, d_model)
+        self.link_embedding = nn.Parameter(torch.zeros(self.n_links, d_model))
+        self.step_embedding = nn.Parameter(torch.zeros(2 * horizon, d_model))
+        self.encoder = nn.ModuleList(EncoderLayer(d_model, heads, adjacency, kernel, dropout)
+                                     for _ in range(layers))
+        self.decoder = nn.ModuleList(DecoderLayer(d_model, heads, adjacency, kernel, dropout)
+                                     for _ in range(layers))
+        self.head = nn.Linear(d_model, 1)
+        self.reset_parameters()
+
+    def reset_parameters(self):
+        nn.init.normal_(self.link_embedding, std=0.02)
+        nn.init.normal_(self.step_embedding, std=0.02)
+
+    def forward(self, x: torch.Tensor, x_time: torch.Tensor, y_in: torch.Tensor,
+                y_time: torch.Tensor) -> torch.Tensor:
+        """Teacher-forced pass (training).
+
+        :param x: [b, K, n, 2] past steps: normalised value (0 where unobserved) and mask
+        :param x_time: [b, K, 2] time of day of each past step (sin, cos)
+        :param y_in: [b, K, n, 1] decoder input: the last past value, then targets shifted by 1
+        :param y_time: [b, K, 2] time of day of each future step
+        :return: [b, K, n] normalised forecast
+        """
+        k = x.shape[1]
+        n = x.shape[2]
+        xt = x_time[:, :, None, :].expand(-1, -1, n, -1)
+        yt = y_time[:, :, None, :].expand(-1, -1, n, -1)
+        h = self.embed_x(torch.cat([x, xt], -1)) + self.link_embedding + \
+            self.step_embedding[:k, None, :]
+        for layer in self.encoder:
+            h = layer(h)
+        g = self.embed_y(torch.cat([y_in, yt], -1)) + self.link_embedding + \
+            self.step_embedding[k:k + y_in.shape[1], None, :]
+        for layer in self.decoder:
+            g = layer(g, h)
+        return self.head(g).squeeze(-1)
+
+    @torch.no_grad()
+    def predict(self, x: torch.Tensor, x_time: torch.Tensor, y_time: torch.Tensor,
+                steps: Optional[int] = None) -> torch.Tensor:
+        """Auto-regressive inference: each forecast step feeds the next.
+
+        :param x: [b, K, n, 2]; :param x_time: [b, K, 2]; :param y_time: [b, K, 2]
+        :return: [b, steps, n] normalised forecast
+        """
+        steps = steps or self.horizon
+        last = x[:, -1:, :, :1]  # the latest (fused) value starts the decoder
+        y_in = last
+        out = None
+        for s in range(steps):
+            out = self.forward(x, x_time, y_in, y_time[:, :s + 1])
+            y_in = torch.cat([last, out[..., None]], dim=1)[:, :s + 2]
+        return out
