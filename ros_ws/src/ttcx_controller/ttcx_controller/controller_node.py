@@ -56,7 +56,7 @@ class Controller(Node):
         self.rejected = 0
         self.tilt = self.create_client(SetTilt, ros_io.SRV_SET_TILT)
         self.queued = None
-        self.create_timer(0.02, self.flush, clock=ros_io.WALL_CLOCK)  # also under sim time
+        self.create_timer(0.02, self.flush, clock=ros_io.wall_clock())  # also under sim time
         self.create_subscription(NetworkDescription, ros_io.TOPIC_NETWORK, self.on_network,
                                  ros_io.QOS_LATCHED)
         self.get_logger().info(f'camera {self.camera_id}: waiting for {ros_io.TOPIC_NETWORK}')

@@ -71,7 +71,7 @@ class Predictor(Node):
             self.create_timer(self.get_parameter('step_s').value or self.net.step_s,
                               self.on_timer)
         else:
-            self.create_timer(0.05, self.on_expire, clock=ros_io.WALL_CLOCK)
+            self.create_timer(0.05, self.on_expire, clock=ros_io.wall_clock())
         # subscribed only now: a publisher that sees this subscriber knows we have the network
         self.create_subscription(CameraObservation, ros_io.TOPIC_OBSERVATIONS, self.on_observation,
                                  ros_io.QOS_STEP)

@@ -25,6 +25,7 @@ import time
 
 from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from ttcx_msgs.msg import (CameraObservation, CameraState, Incident, LinkState,
@@ -144,7 +145,7 @@ class Bridge(Node):
         rtf = float(self.get_parameter('real_time_factor').value)
         period = 0.001 if self.mode == 'lockstep' or rtf <= 0 else step_s / rtf
         # the bridge drives /clock itself: its loop always runs on the wall clock
-        self.create_timer(period, self.on_timer, clock=ros_io.WALL_CLOCK)
+        self.create_timer(period, self.on_timer, clock=ros_io.wall_clock())
         self.get_logger().info(
             f'SUMO {"meso" if config.meso else "micro"} twin of {self.net.name!r} started: '
             f'{len(self.net.links)} links, {len(self.net.cameras)} cameras, seed {config.seed}, '
@@ -249,6 +250,10 @@ class Bridge(Node):
                 f'diverted {self.sim.diverted}, unroutable {self.sim.unroutable}, '
                 f'lockstep timeouts {self.timeouts}, '
                 f'rejected tilts {self.rejected}')
+            # the last step must reach every reliable subscriber (recorders, the monitor)
+            # before this process and its DDS writers are gone
+            for pub in (self.pub_truth, self.pub_obs, self.pub_cam):
+                pub.wait_for_all_acked(Duration(seconds=2.0))
             raise SystemExit(0)
         if self.mode == 'lockstep':
             self.decided = set()

@@ -4,6 +4,7 @@ This is the one module of the graph's common code that imports rclpy; cores neve
 """
 
 import sys
+import time
 from typing import Callable
 
 import rclpy
@@ -11,10 +12,6 @@ from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-
-# Timers of the graph's own machinery (lockstep polling, retries) run on this clock, so that they
-# keep running under use_sim_time while /clock waits for them.
-WALL_CLOCK = Clock(clock_type=ClockType.STEADY_TIME)
 
 NS = '/ttcx'
 TOPIC_NETWORK = f'{NS}/network'  # ttcx_msgs/NetworkDescription, latched
@@ -41,6 +38,30 @@ QOS_STEP = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST)
 
 
+def wall_clock() -> Clock:
+    """A steady clock for the timers of the graph's own machinery (lockstep polling, retries):
+    they keep running under use_sim_time while /clock waits for them. One per node."""
+    return Clock(clock_type=ClockType.STEADY_TIME)
+
+
+def _teardown_watchdog(grace_s: float):
+    """Once the context is shut down (SIGINT/SIGTERM), the process has ``grace_s`` to finish;
+    rclpy's teardown has been seen to hang now and then on these machines (both signals then
+    ignored): print it and leave, so that a clean stop stays a clean stop."""
+    import os
+    import threading
+
+    def watch():
+        while rclpy.ok():
+            time.sleep(0.1)
+        time.sleep(grace_s)
+        print(f'[{sys.argv[0].rsplit("/", 1)[-1]}] teardown still running {grace_s} s after '
+              'shutdown: exiting', file=sys.stderr, flush=True)
+        os._exit(0)
+
+    threading.Thread(target=watch, daemon=True, name='teardown-watchdog').start()
+
+
 def run(make_node: Callable[[], Node], args=None, threads: int = 1) -> int:
     """Jazzy-style main: init, spin until Ctrl-C or external shutdown, clean up.
 
@@ -48,6 +69,7 @@ def run(make_node: Callable[[], Node], args=None, threads: int = 1) -> int:
     finished simulation); an exception during construction is printed and gives exit code 1.
     """
     rclpy.init(args=args)
+    _teardown_watchdog(8.0)  # the launcher waits 10 s after SIGINT
     code = 0
     node = None
     try:
