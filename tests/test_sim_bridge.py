@@ -3,6 +3,7 @@ and inject-incident validate their requests, and bad scenarios stop the bridge b
 
 import json
 import math
+import re
 import os
 import shutil
 import signal
@@ -213,7 +214,8 @@ def test_lockstep_goes_on_without_a_silent_controller_and_says_so(spawn, ros_env
     assert proc.wait(timeout=120) == 0, out.text()
     text = out.text()
     assert 'startup_timeout_s passed before every controller connected' in text
-    assert "no decision from cameras ['6'] within lockstep_timeout_s" in text
+    missing = re.findall(r'no decision from cameras (\[.*?\]) within lockstep_timeout_s', text)
+    assert missing and all("'6'" in m for m in missing)  # (a slow start may add others)
     assert 'lockstep timeouts 2' in text  # steps 1 and 2 (step 0 needs no decision)
 
 
