@@ -1,0 +1,67 @@
+"""STGP training on real (short) simulated days: it learns, it is seeded, its checkpoint knows
+the network it was trained for; plus the data pipeline's pieces."""
+
+import numpy as np
+import pytest
+import torch
+
+from ttcx_predictor.data import (camera_mask, load_sim_dataset, Normalizer, split_days,
+                                 time_features)
+from ttcx_predictor.train import load_checkpoint, main, train
+from ttcx_sim_bridge.dataset import generate
+
+
+@pytest.fixture(scope='module')
+def days(tmp_path_factory):
+    out = tmp_path_factory.mktemp('days')
+    generate('flatbush', out, days=3, workers=2, seed=1, step_s=60.0, meso=True,
+             closure_prob=0.0, peak_inflow=2400.0, progress=False, begin_s=7 * 3600.0,
+             end_s=8 * 3600.0)
+    return out
+
+
+def test_the_dataset_loads_and_aggregates_to_five_minutes(days):
+    s = load_sim_dataset(days)
+    assert s.volumes.shape == (3, 60, 19) and s.start_min == 420.0
+    s5 = s.aggregate(5)
+    assert s5.volumes.shape == (3, 12, 19) and s5.step_min == 5.0
+    assert np.allclose(s5.volumes[0, 0], s.volumes[0, :5].mean(axis=0))
+    assert len(s.orientations) == 6 and s.fingerprint
+
+
+def test_normalizer_split_masks_and_time_features():
+    v = np.array([[[0.0, 10.0], [100.0, 10.0]]])
+    n = Normalizer.fit(v)
+    assert n.encode(v).min() == -1.0 and n.encode(v)[0, 1, 0] == 1.0
+    assert np.allclose(n.decode(n.encode(v)), v)
+    assert split_days(10) == (list(range(6)), [6, 7], [8, 9])
+    orient = [[['a', 'b'], ['c']], [['d']]]
+    m = camera_mask(orient, ['a', 'b', 'c', 'd'], 50, np.random.default_rng(0), p_full=0.0)
+    assert m[:, 3].all() and (m[:, 0] == m[:, 1]).all() and (m[:, 0] != m[:, 2]).all()
+    assert np.allclose(time_features(np.array([0.0, 360.0]))[:, 0], [0.0, 1.0])
+
+
+def test_training_learns_is_seeded_and_writes_a_network_aware_checkpoint(days, tmp_path):
+    s = load_sim_dataset(days).aggregate(5)
+    kw = dict(epochs=4, patience=10, batch=8, horizon=3, d_model=8, heads=2, layers=1,
+              progress=False)
+    ck = train(s, tmp_path / 'a.pt', seed=3, **kw)
+    hist = ck['trained']['history']
+    assert hist[-1]['train_mse'] < hist[0]['train_mse']
+    again = train(s, tmp_path / 'b.pt', seed=3, **kw)
+    assert all(torch.equal(ck['state_dict'][k], again['state_dict'][k]) for k in ck['state_dict'])
+    model, meta = load_checkpoint(tmp_path / 'a.pt', link_ids=s.link_ids,
+                                  fingerprint=s.fingerprint)
+    assert meta['link_ids'] == s.link_ids and model.horizon == 3
+    with pytest.raises(ValueError, match='trained for network fingerprint'):
+        load_checkpoint(tmp_path / 'a.pt', fingerprint='0' * 64)
+    with pytest.raises(ValueError, match='trained for other links'):
+        load_checkpoint(tmp_path / 'a.pt', link_ids=list(reversed(s.link_ids)))
+    (tmp_path / 'junk.pt').write_bytes(b'not torch')
+    with pytest.raises(ValueError, match='not a readable checkpoint'):
+        load_checkpoint(tmp_path / 'junk.pt')
+
+
+def test_the_cli_refuses_a_folder_without_days(tmp_path, capsys):
+    assert main(['--data', str(tmp_path), '--out', str(tmp_path / 'm.pt')]) == 2
+    assert 'no day_*.parquet' in capsys.readouterr().err
