@@ -65,3 +65,26 @@ def test_training_learns_is_seeded_and_writes_a_network_aware_checkpoint(days, t
 def test_the_cli_refuses_a_folder_without_days(tmp_path, capsys):
     assert main(['--data', str(tmp_path), '--out', str(tmp_path / 'm.pt')]) == 2
     assert 'no day_*.parquet' in capsys.readouterr().err
+
+
+def test_the_live_forecaster_aggregates_minutes_and_falls_back_to_persistence(days, tmp_path):
+    from ttcx_predictor.forecaster import STGPForecaster
+    s = load_sim_dataset(days)
+    s5 = s.aggregate(5)
+    train(s5, tmp_path / 'm.pt', epochs=1, batch=8, horizon=3, d_model=8, heads=2, layers=1,
+          progress=False)
+    f = STGPForecaster(tmp_path / 'm.pt', s.link_ids, s.fingerprint, control_step_min=1.0)
+    truth = s.volumes[0]
+    mask = np.zeros(19, dtype=bool)
+    mask[:8] = True
+    for t in range(4):
+        f.update(truth[t], mask, 421.0 + t)
+    assert f.history_steps == 0 and f.warmup
+    assert np.allclose(f.forecast(3)[0][:8], truth[3][:8])  # persistence before a model step
+    for t in range(4, 20):
+        f.update(truth[t], mask, 421.0 + t)
+    assert f.history_steps == 4 and not f.warmup
+    fc = f.forecast(3)
+    assert fc.shape == (3, 19) and np.all(np.isfinite(fc)) and np.all(fc >= 0)
+    with pytest.raises(ValueError, match='trained for other links'):
+        STGPForecaster(tmp_path / 'm.pt', s.link_ids[::-1])

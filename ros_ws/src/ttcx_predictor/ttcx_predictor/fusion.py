@@ -38,7 +38,7 @@ class PersistenceForecaster:
         self.last = np.full(num_links, np.nan)
         self.history_steps = 0
 
-    def update(self, fused: np.ndarray) -> None:
+    def update(self, fused: np.ndarray, observed=None, minute=None) -> None:
         self.last = np.where(np.isfinite(fused), fused, self.last)
         self.history_steps += 1
 

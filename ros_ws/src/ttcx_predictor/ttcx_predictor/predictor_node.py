@@ -30,6 +30,8 @@ class Predictor(Node):
             description='control steps per predictor cycle (paper: 5)'))
         self.declare_parameter('step_s', 0.0, ParameterDescriptor(
             description='trigger=timer: control period [s]; 0 takes the network step'))
+        self.declare_parameter('model_path', '', ParameterDescriptor(
+            description='STGP checkpoint (python -m ttcx_predictor.train); "" = persistence'))
         self.declare_parameter('trigger', 'observations', ParameterDescriptor(
             description='observations: a step closes when every camera reported for it (or a '
                         'later step began, or step_timeout_s passed); timer: on a clock'))
@@ -63,7 +65,18 @@ class Predictor(Node):
             self.get_logger().fatal(f'bad network description: {e}')
             raise SystemExit(2) from e
         self.validator = ObservationValidator(self.net.link_ids)
-        self.model = PersistenceForecaster(len(self.net.links))
+        path = self.get_parameter('model_path').value
+        if path:
+            from .forecaster import STGPForecaster
+            try:
+                self.model = STGPForecaster(path, list(self.net.link_ids),
+                                            self.net.fingerprint(), self.net.step_s / 60.0)
+            except (ValueError, OSError) as e:
+                self.get_logger().fatal(f'model_path: {e}')
+                raise SystemExit(2) from e
+            self.horizon = self.model.horizon
+        else:
+            self.model = PersistenceForecaster(len(self.net.links))
         self.forecast = np.full(len(self.net.links), np.nan)
         self.assembler = StepAssembler([c.camera_id for c in self.net.cameras],
                                        self.get_parameter('step_timeout_s').value)
@@ -108,9 +121,12 @@ class Predictor(Node):
         n = len(self.net.links)
         values, mask = joint_observation(n, heard)
         fused, status = fuse(values, mask, self.forecast)
-        self.model.update(fused)
-        need = self.horizon * self.every  # K forecast steps of history, in control steps
-        warm = self.model.history_steps < need
+        now_s = self.get_clock().now().nanoseconds / 1e9
+        self.model.update(fused, mask, (now_s % 86400.0) / 60.0)
+        # history in forecast steps (STGP counts its own model steps; persistence control steps)
+        hist = self.model.history_steps if self.model.name == 'stgp' else \
+            self.model.history_steps // self.every
+        warm = hist < self.horizon
         stamp = self.get_clock().now().to_msg()
         state = LinkState(step=self.step, interval_s=float(self.net.step_s), ground_truth=False,
                           warmup=warm, link_ids=list(self.net.link_ids),
@@ -121,10 +137,11 @@ class Predictor(Node):
         if self.step % self.every == 0:
             fc = self.model.forecast(self.horizon)
             self.forecast = fc[0]
+            step_min = getattr(self.model, 'step_min', self.net.step_s * self.every / 60.0)
             msg = LinkForecast(step=self.step,
-                               forecast_step_s=float(self.net.step_s * self.every),
+                               forecast_step_s=float(60.0 * step_min),
                                horizon=self.horizon,
-                               history_steps=self.model.history_steps // self.every,
+                               history_steps=hist,
                                warmup=warm, model=self.model.name,
                                link_ids=list(self.net.link_ids),
                                volumes=fc.ravel().tolist())
@@ -135,7 +152,7 @@ class Predictor(Node):
             self.get_logger().info(
                 f'step {self.step}: {len(heard)} camera(s) heard, links observed {counts[0]}, '
                 f'predicted {counts[1]}, unknown {counts[3]} of {n}'
-                + (f' (warm-up {self.model.history_steps}/{need} steps)' if warm else '')
+                + (f' (warm-up {hist}/{self.horizon} forecast steps)' if warm else '')
                 + (f'; rejected so far: {dict(self.validator.rejected)}'
                    if self.validator.rejected else ''))
         self.step = step + 1

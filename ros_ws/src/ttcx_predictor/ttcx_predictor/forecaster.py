@@ -1,0 +1,82 @@
+"""The live predictor's forecasters behind one interface (pure Python + torch, no rclpy).
+
+``update(fused, observed, minute)`` is called once per control step with the fused state
+[links] veh/h, the observed mask [links] and the minute of day at the step's end;
+``forecast(horizon)`` returns [horizon, links] veh/h at the model's step (``step_min``);
+``history_steps`` counts model steps of history.
+"""
+
+from typing import List, Optional
+
+import numpy as np
+import torch
+
+from .data import Normalizer, time_features
+from .fusion import PersistenceForecaster
+
+
+class STGPForecaster:
+    """STGP from a checkpoint. Control steps (e.g. 1 min) are averaged into model steps (e.g.
+    5 min); a link counts as observed in a model step when a camera saw it in any of its control
+    steps (its value is then the mean of what was seen). Until K model steps exist, the history
+    is padded with its oldest step and ``warmup`` says so; before the first model step the
+    forecast is persistence."""
+
+    name = 'stgp'
+
+    def __init__(self, checkpoint_path, link_ids: List[str], fingerprint: str = '',
+                 control_step_min: float = 1.0, threads: int = 1):
+        from .train import load_checkpoint
+        torch.set_num_threads(threads)
+        self.model, ckpt = load_checkpoint(checkpoint_path, link_ids, fingerprint)
+        self.norm = Normalizer.from_dict(ckpt['norm'])
+        self.horizon = self.model.horizon
+        self.step_min = float(ckpt['step_min'])
+        self.per_step = max(1, int(round(self.step_min / control_step_min)))
+        n = len(link_ids)
+        self._sum, self._seen, self._count = np.zeros(n), np.zeros(n), 0
+        self.values: List[np.ndarray] = []  # per model step: [links] veh/h (0 where unseen)
+        self.masks: List[np.ndarray] = []
+        self.minutes: List[float] = []
+        self.persistence = PersistenceForecaster(n)
+        self.history_steps = 0
+
+    @property
+    def warmup(self) -> bool:
+        return self.history_steps < self.horizon
+
+    def update(self, fused: np.ndarray, observed: np.ndarray, minute: float):
+        self.persistence.update(fused)
+        obs = np.asarray(observed, dtype=bool)
+        self._sum += np.where(obs, np.nan_to_num(fused), 0.0)
+        self._seen += obs
+        self._count += 1
+        if self._count < self.per_step:
+            return
+        seen = self._seen > 0
+        self.values.append(np.where(seen, self._sum / np.maximum(self._seen, 1), 0.0))
+        self.masks.append(seen)
+        self.minutes.append(float(minute))
+        self.values, self.masks, self.minutes = (self.values[-self.horizon:],
+                                                 self.masks[-self.horizon:],
+                                                 self.minutes[-self.horizon:])
+        self._sum[:], self._seen[:], self._count = 0.0, 0.0, 0
+        self.history_steps += 1
+
+    def forecast(self, horizon: Optional[int] = None) -> np.ndarray:
+        horizon = horizon or self.horizon
+        if not self.values:
+            return self.persistence.forecast(horizon)
+        k = self.horizon
+        pad = k - len(self.values)
+        vals = [self.values[0]] * pad + self.values
+        masks = [self.masks[0]] * pad + self.masks
+        mins = [self.minutes[0] - self.step_min * (pad - i) for i in range(pad)] + self.minutes
+        z = np.where(np.array(masks), self.norm.encode(np.array(vals)), 0.0)
+        x = np.stack([z, np.array(masks, dtype=np.float64)], axis=-1)[None]
+        fut = mins[-1] + self.step_min * (np.arange(k) + 1)
+        t = lambda a: torch.as_tensor(a, dtype=torch.float32)  # noqa: E731
+        out = self.model.predict(t(x), t(time_features(np.array(mins)))[None],
+                                 t(time_features(fut))[None])[0].numpy()
+        vph = np.maximum(self.norm.decode(out), 0.0)
+        return vph[:horizon]

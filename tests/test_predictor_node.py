@@ -1,0 +1,49 @@
+"""The predictor node with an STGP checkpoint: it refuses a model trained for another network
+(naming the mismatch) and runs the graph with a matching one."""
+
+import sys
+
+import pytest
+import torch
+
+from conftest import ROOT
+
+LAUNCH = [sys.executable, str(ROOT / 'scripts/ttcx_launch.py'), str(ROOT / 'graphs/flatbush.yaml')]
+
+
+@pytest.fixture(scope='module')
+def checkpoint(tmp_path_factory):
+    from ttcx_predictor.data import load_sim_dataset
+    from ttcx_predictor.train import train
+    from ttcx_sim_bridge.dataset import generate
+    out = tmp_path_factory.mktemp('stgp')
+    generate('flatbush', out / 'days', days=3, workers=2, seed=2, step_s=60.0, meso=True,
+             closure_prob=0.0, peak_inflow=2400.0, progress=False, begin_s=25200.0,
+             end_s=28800.0)
+    series = load_sim_dataset(out / 'days').aggregate(5)
+    train(series, out / 'ok.pt', epochs=1, batch=8, horizon=3, d_model=8, heads=2, layers=1,
+          progress=False)
+    bad = torch.load(out / 'ok.pt', weights_only=False)
+    bad['fingerprint'] = 'f' * 64
+    torch.save(bad, out / 'other.pt')
+    return out
+
+
+def test_a_checkpoint_for_another_network_is_refused_at_start(spawn, ros_env, checkpoint,
+                                                             tmp_path):
+    proc, out = spawn(LAUNCH + ['--only', 'sumo_bridge,predictor', '--set',
+                                f'predictor.model_path={checkpoint / "other.pt"}',
+                                '--arg', 'mode=free_run', '--log-dir', str(tmp_path)], ros_env)
+    assert proc.wait(timeout=90) == 1, out.text()
+    text = out.text()
+    assert 'trained for network fingerprint ffffffffffff' in text
+    assert 'predictor died unexpectedly (exit code 2)' in text
+
+
+def test_the_graph_runs_with_a_matching_checkpoint(spawn, ros_env, checkpoint, tmp_path):
+    proc, out = spawn(LAUNCH + ['--set', f'predictor.model_path={checkpoint / "ok.pt"}',
+                                '--arg', 'begin_min=420.0', '--arg', 'end_min=440.0',
+                                '--log-dir', str(tmp_path)], ros_env)
+    assert proc.wait(timeout=120) == 0, out.text()
+    text = out.text()
+    assert 'forecaster stgp, K=3' in text and 'lockstep timeouts 0' in text
