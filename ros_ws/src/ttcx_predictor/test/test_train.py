@@ -88,3 +88,25 @@ def test_the_live_forecaster_aggregates_minutes_and_falls_back_to_persistence(da
     assert fc.shape == (3, 19) and np.all(np.isfinite(fc)) and np.all(fc >= 0)
     with pytest.raises(ValueError, match='trained for other links'):
         STGPForecaster(tmp_path / 'm.pt', s.link_ids[::-1])
+
+
+def test_evaluation_compares_stgp_with_the_baselines_in_one_run(days, tmp_path):
+    import json as _json
+
+    from ttcx_predictor.evaluate import run
+    s5 = load_sim_dataset(days).aggregate(5)
+    train(s5, tmp_path / 'm.pt', epochs=2, batch=8, horizon=3, d_model=8, heads=2, layers=1,
+          progress=False)
+    res = run(days, tmp_path / 'm.pt', tmp_path / 'eval')
+    for setting in ('fully observed', 'camera-masked'):
+        assert set(res[setting]) == {'stgp', 'mlp (no graph)', 'persistence',
+                                     'historical average'}
+        assert set(res[setting]['stgp']) == {5, 15}
+        assert all(np.isfinite(m['mae']) and m['mae'] >= 0
+                   for by_h in res[setting].values() for m in by_h.values())
+    # persistence sees less under masks: it cannot be better than with every link observed
+    assert res['camera-masked']['persistence'][5]['mae'] >= \
+        res['fully observed']['persistence'][5]['mae']
+    assert (tmp_path / 'eval' / 'eval.png').is_file()
+    assert '| stgp |' in (tmp_path / 'eval' / 'eval.md').read_text()
+    assert _json.loads((tmp_path / 'eval' / 'eval.json').read_text())['info']['windows'] > 0

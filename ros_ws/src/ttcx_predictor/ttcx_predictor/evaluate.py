@@ -1,0 +1,188 @@
+"""Forecast accuracy of STGP against baselines, in one run on the same test days.
+
+    ./ttcx run python -m ttcx_predictor.evaluate --data data/flatbush \
+        --model ros_ws/src/ttcx_predictor/models/flatbush_stgp.pt --out runs/eval
+
+Models: STGP (the checkpoint), persistence (last observed value of each link in the input
+window), historical average by time of day (mean of the training days at that step), and a
+learned non-graph model (an MLP shared by all links that sees only its own link's window:
+what STGP adds with the graph and attention). Reported: MAE, RMSE [veh/h] and MAPE (links with
+true volume >= 50 veh/h) at 5, 15, 30 and 60 min ahead, with every link observed, and under
+camera-style masks (each of the 6 cameras holds one random orientation per step). Writes
+``eval.md``, ``eval.csv`` and ``eval.png``.
+"""
+
+import argparse
+import csv
+import json
+from pathlib import Path
+import sys
+from typing import Dict
+
+import numpy as np
+import torch
+from torch import nn
+
+from .data import camera_mask, load_sim_dataset, Normalizer
+from .train import build_windows, load_checkpoint
+
+HORIZONS_MIN = (5, 15, 30, 60)
+
+
+class LinkMLP(nn.Module):
+    """Non-graph baseline: [own K values, own K mask, time] -> K future values, shared weights."""
+
+    def __init__(self, k: int, hidden: int = 64):
+        super().__init__()
+        self.net = nn.Sequential(nn.Linear(2 * k + 2, hidden), nn.GELU(),
+                                 nn.Linear(hidden, hidden), nn.GELU(), nn.Linear(hidden, k))
+
+    def forward(self, z, mask, tod):
+        """:param z, mask: [b, K, n]; :param tod: [b, 2] -> [b, K, n]"""
+        b, k, n = z.shape
+        feats = torch.cat([z.permute(0, 2, 1), mask.permute(0, 2, 1),
+                           tod[:, None, :].expand(b, n, 2)], -1)
+        return self.net(feats).permute(0, 2, 1)
+
+
+def masked_inputs(x, series, rng, masked):
+    b, k, n = x.shape
+    m = np.stack([camera_mask(series.orientations, series.link_ids, k, rng, p_full=0.0)
+                  for _ in range(b)]) if masked else np.ones((b, k, n), dtype=bool)
+    return np.where(m, x, 0.0), m
+
+
+def train_mlp(series, train_data, seed, epochs=15, batch=64):
+    torch.manual_seed(seed)
+    rng = np.random.default_rng(seed)
+    x, y, xt, _ = train_data
+    model = LinkMLP(x.shape[1])
+    opt = torch.optim.Adam(model.parameters(), lr=1e-3)
+    for _ in range(epochs):
+        for i in rng.permutation(len(x) // batch + 1):
+            sl = slice(i * batch, (i + 1) * batch)
+            if not len(x[sl]):
+                continue
+            z, m = masked_inputs(x[sl], series, rng, masked=rng.random() < 0.9)
+            pred = model(torch.as_tensor(z, dtype=torch.float32),
+                         torch.as_tensor(m, dtype=torch.float32),
+                         torch.as_tensor(xt[sl][:, -1], dtype=torch.float32))
+            loss = torch.mean((pred - torch.as_tensor(y[sl], dtype=torch.float32)) ** 2)
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+    return model.eval()
+
+
+def metrics(pred: np.ndarray, truth: np.ndarray) -> Dict[str, float]:
+    err = pred - truth
+    big = truth >= 50.0
+    return {'mae': float(np.abs(err).mean()), 'rmse': float(np.sqrt((err ** 2).mean())),
+            'mape': float((np.abs(err[big]) / truth[big]).mean()) if big.any() else float('nan')}
+
+
+def run(data: Path, model_path: Path, out: Path, seed: int = 0) -> Dict:
+    model, ckpt = load_checkpoint(model_path)
+    series = load_sim_dataset(data).aggregate(int(round(ckpt['step_min'])))
+    if series.fingerprint != ckpt['fingerprint']:
+        raise SystemExit(f'{data} is for another network than {model_path}')
+    days = ckpt['trained']['days']
+    test_days = [d for d in days['test'] if d < series.volumes.shape[0]] or \
+        list(range(series.volumes.shape[0]))
+    norm = Normalizer.from_dict(ckpt['norm'])
+    k = model.horizon
+    test = build_windows(series, test_days, norm, k)
+    train_data = build_windows(series, days['train'], norm, k)
+    mlp = train_mlp(series, train_data, seed)
+    # historical average by time of day over the training days
+    hist = series.volumes[days['train']].mean(axis=0)  # [steps, links]
+    x, y, xt, yt = test
+    starts = [t for d in test_days for t in range(k, series.volumes.shape[1] - k + 1)]
+    truth = norm.decode(y)
+    step_min = series.step_min
+    results = {}
+    for masked in (False, True):
+        rng = np.random.default_rng(seed + 7)
+        z, m = masked_inputs(x, series, rng, masked)
+        preds = {}
+        with torch.no_grad():
+            xin = torch.as_tensor(np.stack([z, m.astype(np.float64)], -1), dtype=torch.float32)
+            tt = lambda a: torch.as_tensor(a, dtype=torch.float32)  # noqa: E731
+            out_stgp = np.concatenate([model.predict(xin[i:i + 64], tt(xt[i:i + 64]),
+                                                     tt(yt[i:i + 64])).numpy()
+                                       for i in range(0, len(x), 64)])
+            preds['stgp'] = norm.decode(out_stgp)
+            preds['mlp (no graph)'] = norm.decode(mlp(tt(z), tt(m), tt(xt[:, -1])).numpy())
+        last = np.zeros_like(z[:, 0])
+        seen = np.zeros_like(last, dtype=bool)
+        for t in range(k):  # last observed value in the window; the training mean otherwise
+            last = np.where(m[:, t], z[:, t], last)
+            seen |= m[:, t]
+        fallback = norm.encode(series.volumes[days['train']].mean(axis=(0, 1)))
+        last = np.where(seen, last, fallback)
+        preds['persistence'] = norm.decode(np.repeat(last[:, None], k, axis=1))
+        preds['historical average'] = np.stack([hist[s:s + k] for s in starts])
+        key = 'camera-masked' if masked else 'fully observed'
+        results[key] = {name: {h: metrics(np.maximum(p[:, int(h / step_min) - 1], 0),
+                                          truth[:, int(h / step_min) - 1])
+                               for h in HORIZONS_MIN if int(h / step_min) <= k}
+                        for name, p in preds.items()}
+    write(out, results, {'test_days': test_days, 'windows': len(x), 'model': str(model_path)})
+    return results
+
+
+def write(out: Path, results: Dict, info: Dict):
+    out.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for setting, models in results.items():
+        for name, by_h in models.items():
+            for h, m in by_h.items():
+                rows.append({'setting': setting, 'model': name, 'horizon_min': h, **m})
+    with open(out / 'eval.csv', 'w', newline='') as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    lines = [f'# STGP vs baselines ({info["windows"]} test windows, days {info["test_days"]})',
+             '']
+    for setting, models in results.items():
+        hs = list(next(iter(models.values())))
+        lines += [f'## {setting}', '', '| model | ' + ' | '.join(
+            f'{h} min MAE / RMSE / MAPE' for h in hs) + ' |',
+            '| --- |' + ' --- |' * len(hs)]
+        for name, by_h in models.items():
+            lines.append(f'| {name} | ' + ' | '.join(
+                f'{m["mae"]:.1f} / {m["rmse"]:.1f} / {100 * m["mape"]:.1f} %'
+                for m in by_h.values()) + ' |')
+        lines.append('')
+    (out / 'eval.md').write_text('\n'.join(lines))
+    (out / 'eval.json').write_text(json.dumps({'info': info, 'results': results}, indent=1))
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4), sharey=True)
+    for ax, (setting, models) in zip(axes, results.items()):
+        for name, by_h in models.items():
+            ax.plot(list(by_h), [m['mae'] for m in by_h.values()], marker='o', label=name)
+        ax.set_title(setting)
+        ax.set_xlabel('minutes ahead')
+    axes[0].set_ylabel('MAE [veh/h]')
+    axes[0].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / 'eval.png', dpi=90)
+    plt.close(fig)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description='STGP vs baselines on the test days.')
+    ap.add_argument('--data', type=Path, required=True)
+    ap.add_argument('--model', type=Path, required=True)
+    ap.add_argument('--out', type=Path, default=Path('runs/eval'))
+    ap.add_argument('--seed', type=int, default=0)
+    a = ap.parse_args(argv)
+    res = run(a.data, a.model, a.out, a.seed)
+    print((a.out / 'eval.md').read_text())
+    return 0 if res else 1
+
+
+if __name__ == '__main__':
+    sys.exit(main())
