@@ -6,6 +6,7 @@
 ``history_steps`` counts model steps of history.
 """
 
+from pathlib import Path
 from typing import List, Optional
 
 import numpy as np
@@ -13,6 +14,27 @@ import torch
 
 from .data import Normalizer, time_features
 from .fusion import PersistenceForecaster
+
+
+def resolve_model(name_or_path: str) -> Path:
+    """A checkpoint path, or the name of one shipped in share/ttcx_predictor/models/
+    (``flatbush_stgp`` or ``flatbush_stgp.pt``)."""
+    p = Path(name_or_path).expanduser()
+    if p.is_file():
+        return p
+    dirs = [Path(__file__).resolve().parent.parent / 'models']
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        dirs.insert(0, Path(get_package_share_directory('ttcx_predictor')) / 'models')
+    except (ImportError, LookupError, ValueError):
+        pass
+    for d in dirs:
+        for cand in (d / name_or_path, d / f'{name_or_path}.pt'):
+            if cand.is_file():
+                return cand
+    shipped = sorted({f.stem for d in dirs if d.is_dir() for f in d.glob('*.pt')})
+    raise ValueError(f'model {name_or_path!r}: no such file, and not a shipped model '
+                     f'(shipped: {", ".join(shipped) or "none"})')
 
 
 class STGPForecaster:
@@ -28,7 +50,8 @@ class STGPForecaster:
                  control_step_min: float = 1.0, threads: int = 1):
         from .train import load_checkpoint
         torch.set_num_threads(threads)
-        self.model, ckpt = load_checkpoint(checkpoint_path, link_ids, fingerprint)
+        self.model, ckpt = load_checkpoint(resolve_model(str(checkpoint_path)), link_ids,
+                                           fingerprint)
         self.norm = Normalizer.from_dict(ckpt['norm'])
         self.horizon = self.model.horizon
         self.step_min = float(ckpt['step_min'])
