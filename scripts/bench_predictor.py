@@ -1,0 +1,90 @@
+#!/usr/bin/env python3
+"""Predictor benchmarks (not tests): STGP latency at batch 1 on the CPU, p50/p99, for the
+Flatbush network (19 links) and grid link graphs of ~100 and ~400 links, one forward pass and
+the auto-regressive 12-step predict(), with the persistence forecast timed in the same run as
+the reference; torch on 1 thread (one predictor per core).
+
+    ./ttcx run python scripts/bench_predictor.py [--n 200] [--out runs/bench/predictor.json]
+"""
+
+import argparse
+import json
+import os
+from pathlib import Path
+import statistics
+import sys
+import time
+
+import numpy as np
+import torch
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def grid_link_adjacency(side: int):
+    """Links of a side x side grid (both directions); A[p][q] = 1 when p = (i, j) feeds
+    q = (j, k)."""
+    nodes = [(r, c) for r in range(side) for c in range(side)]
+    links = []
+    for r, c in nodes:
+        for dr, dc in ((0, 1), (1, 0), (0, -1), (-1, 0)):
+            if 0 <= r + dr < side and 0 <= c + dc < side:
+                links.append(((r, c), (r + dr, c + dc)))
+    n = len(links)
+    return [[int(p != q and links[p][1] == links[q][0]) for q in range(n)] for p in range(n)]
+
+
+def timeit(fn, n):
+    for _ in range(10):
+        fn()
+    ts = []
+    for _ in range(n):
+        t0 = time.perf_counter()
+        fn()
+        ts.append((time.perf_counter() - t0) * 1000)
+    ts.sort()
+    return {'p50_ms': round(statistics.median(ts), 3), 'p99_ms': round(ts[int(0.99 * (n - 1))], 3)}
+
+
+def bench(adjacency, n):
+    from ttcx_predictor.fusion import PersistenceForecaster
+    from ttcx_predictor.stgp import STGP
+    torch.manual_seed(0)
+    links = len(adjacency)
+    m = STGP(adjacency).eval()
+    k = m.horizon
+    x = torch.randn(1, k, links, 2)
+    xt, yt = torch.randn(1, k, 2), torch.randn(1, k, 2)
+    y_in = torch.randn(1, k, links, 1)
+    p = PersistenceForecaster(links)
+    p.update(np.random.rand(links))
+    with torch.no_grad():
+        fwd = timeit(lambda: m(x, xt, y_in, yt), n)
+    ar = timeit(lambda: m.predict(x, xt, yt), max(20, n // 10))
+    pers = timeit(lambda: p.forecast(k), n)
+    return {'links': links, 'forward': fwd, 'predict_12_steps': ar, 'persistence': pers,
+            'forward_over_persistence_p50': round(fwd['p50_ms'] / pers['p50_ms'], 1)}
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    ap.add_argument('--n', type=int, default=200)
+    ap.add_argument('--out', type=Path, default=ROOT / 'runs/bench/predictor.json')
+    a = ap.parse_args()
+    torch.set_num_threads(1)
+    from ttcx_sim_bridge.network import load_network
+    res = {'machine': f'{os.cpu_count()} cores, torch {torch.__version__}, 1 thread'}
+    res['flatbush'] = bench(load_network('flatbush').link_adjacency(), a.n)
+    res['grid_6x6'] = bench(grid_link_adjacency(6), a.n // 2)  # 120 links
+    res['grid_10x10'] = bench(grid_link_adjacency(10), a.n // 4)  # 360 links
+    ckpt = ROOT / 'ros_ws/src/ttcx_predictor/models/flatbush_stgp.pt'
+    if ckpt.is_file():
+        h = torch.load(ckpt, weights_only=False)['trained']['history']
+        res['training_epoch_s_median'] = round(statistics.median(e['epoch_s'] for e in h), 1)
+    a.out.parent.mkdir(parents=True, exist_ok=True)
+    a.out.write_text(json.dumps(res, indent=2))
+    print(json.dumps(res, indent=2))
+
+
+if __name__ == '__main__':
+    sys.exit(main())
