@@ -11,6 +11,7 @@ args:
   begin_min: 0.0       # simulated start, minutes after midnight
   end_min: 1440.0      # simulated end (a whole day by default)
   mode: lockstep       # lockstep | free_run
+  model: flatbush_stgp # predictor: a shipped STGP model, a checkpoint path, or "" (persistence)
 cameras: ["1", "2", "3", "4", "5", "6"]
 use_sim_time: false   # per node below: the bridge publishes /clock, the others follow it
 nodes:
@@ -25,7 +26,7 @@ nodes:
     package: ttcx_predictor
     executable: predictor_node
     params: [ttcx_predictor/predictor.yaml]
-    parameters: {use_sim_time: true}
+    parameters: {use_sim_time: true, model_path: "${model}"}
   - name: monitor      # writes summary.json / summary.png into the run folder at the end
     package: ttcx_sim_bridge
     executable: monitor
