@@ -110,3 +110,26 @@ def test_evaluation_compares_stgp_with_the_baselines_in_one_run(days, tmp_path):
     assert (tmp_path / 'eval' / 'eval.png').is_file()
     assert '| stgp |' in (tmp_path / 'eval' / 'eval.md').read_text()
     assert _json.loads((tmp_path / 'eval' / 'eval.json').read_text())['info']['windows'] > 0
+
+
+def test_a_generic_table_and_adjacency_train_through_the_cli(tmp_path):
+    """Bring your own network: 3 links in a chain a -> b -> c, 4 days of 5-min values."""
+    rng = np.random.default_rng(0)
+    rows = ['day,step,link,value']
+    for d in range(4):
+        for t in range(30):
+            base = 100 + 50 * np.sin(t / 5)
+            for k, lk in enumerate('abc'):
+                rows.append(f'{d},{t},{lk},{base * (1 + 0.2 * k) + rng.normal(0, 5):.2f}')
+    (tmp_path / 't.csv').write_text('\n'.join(rows) + '\n')
+    (tmp_path / 'adj.csv').write_text('from_link,to_link\na,b\nb,c\n')
+    assert main(['--table', str(tmp_path / 't.csv'), '--adjacency', str(tmp_path / 'adj.csv'),
+                 '--out', str(tmp_path / 'g.pt'), '--horizon', '3', '--d-model', '8',
+                 '--heads', '2', '--layers', '1', '--epochs', '2', '--agg-min', '5',
+                 '--no-progress']) == 0
+    model, ckpt = load_checkpoint(tmp_path / 'g.pt', link_ids=['a', 'b', 'c'])
+    assert ckpt['adjacency'] == [[0, 1, 0], [0, 0, 1], [0, 0, 0]] and ckpt['step_min'] == 5.0
+    (tmp_path / 'bad.csv').write_text('from_link,to_link\na,z\n')
+    with pytest.raises(ValueError, match='bad.csv:2'):
+        from ttcx_predictor.data import load_generic
+        load_generic(tmp_path / 't.csv', tmp_path / 'bad.csv')
