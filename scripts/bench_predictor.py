@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Predictor benchmarks (not tests): STGP latency at batch 1 on the CPU, p50/p99, for the
 Flatbush network (19 links) and grid link graphs of ~100 and ~400 links, one forward pass and
-the auto-regressive 12-step predict(), with the persistence forecast timed in the same run as
+the auto-regressive 12-step predict() (eager and TorchScript-traced, as the live
+predictor runs it), with the persistence forecast timed in the same run as
 the reference; torch on 1 thread (one predictor per core).
 
     ./ttcx run python scripts/bench_predictor.py [--n 200] [--out runs/bench/predictor.json]
@@ -60,10 +61,14 @@ def bench(adjacency, n):
     p.update(np.random.rand(links))
     with torch.no_grad():
         fwd = timeit(lambda: m(x, xt, y_in, yt), n)
+        m.enable_fast_inference(batch=1)  # what the live predictor runs
+        fast = m._fast[(1, k)]
+        fwd_fast = timeit(lambda: fast(x, xt, y_in, yt), n)
     ar = timeit(lambda: m.predict(x, xt, yt), max(20, n // 10))
     pers = timeit(lambda: p.forecast(k), n)
-    return {'links': links, 'forward': fwd, 'predict_12_steps': ar, 'persistence': pers,
-            'forward_over_persistence_p50': round(fwd['p50_ms'] / pers['p50_ms'], 1)}
+    return {'links': links, 'forward_eager': fwd, 'forward_traced': fwd_fast,
+            'predict_12_steps_traced': ar, 'persistence': pers,
+            'forward_traced_over_persistence_p50': round(fwd_fast['p50_ms'] / pers['p50_ms'], 1)}
 
 
 def main():

@@ -68,3 +68,27 @@ def test_the_observed_mask_is_an_input():
     x2 = x.clone()
     x2[..., 1] = 1 - x2[..., 1]
     assert not torch.allclose(m(x, xt, y_in, yt), m(x2, xt, y_in, yt))
+
+
+def test_the_fast_paths_equal_the_textbook_operations():
+    """The stacked-shift matmul is the causal Conv2d, the written-out softmax is softmax."""
+    from ttcx_predictor.stgp import softmax_last
+    torch.manual_seed(0)
+    att = ConvAttention(D, heads=2, kernel=3)
+    x = torch.randn(B, K, N, D)
+    ref = att.q_conv(torch.nn.functional.pad(x.permute(0, 3, 1, 2), (0, 0, 2, 0)))
+    assert torch.allclose(att._conv(att.q_conv, x), ref.permute(0, 2, 3, 1), atol=1e-5)
+    s = torch.randn(3, 7, 12)
+    s[..., 5:] = float('-inf')
+    assert torch.allclose(softmax_last(s), torch.softmax(s, dim=-1), atol=1e-6)
+
+
+def test_fast_inference_gives_the_same_forecast():
+    torch.manual_seed(0)
+    m = STGP(A, horizon=K, d_model=D, heads=2, layers=1).eval()
+    x = torch.randn(1, K, N, 2)
+    xt, yt = torch.randn(1, K, 2), torch.randn(1, K, 2)
+    slow = m.predict(x, xt, yt)
+    m.enable_fast_inference(batch=1)
+    assert len(m._fast) == K and not any(k.startswith('_fast') for k in m.state_dict())
+    assert torch.allclose(m.predict(x, xt, yt), slow, atol=1e-5)

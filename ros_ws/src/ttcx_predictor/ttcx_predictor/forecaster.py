@@ -52,6 +52,7 @@ class STGPForecaster:
         torch.set_num_threads(threads)
         self.model, ckpt = load_checkpoint(resolve_model(str(checkpoint_path)), link_ids,
                                            fingerprint)
+        self.model.enable_fast_inference(batch=1)
         self.norm = Normalizer.from_dict(ckpt['norm'])
         self.horizon = self.model.horizon
         self.step_min = float(ckpt['step_min'])

@@ -50,9 +50,6 @@ class Predictor(Node):
         self.pending = {}
         self.step = 0
         self.logged_causes = set()
-        self.pub_state = self.create_publisher(LinkState, ros_io.TOPIC_FUSED_STATE,
-                                               ros_io.QOS_STEP)
-        self.pub_fc = self.create_publisher(LinkForecast, ros_io.TOPIC_FORECAST, ros_io.QOS_STEP)
         self.create_subscription(NetworkDescription, ros_io.TOPIC_NETWORK, self.on_network,
                                  ros_io.QOS_LATCHED)
 
@@ -85,7 +82,11 @@ class Predictor(Node):
                               self.on_timer)
         else:
             self.create_timer(0.05, self.on_expire, clock=ros_io.wall_clock())
-        # subscribed only now: a publisher that sees this subscriber knows we have the network
+        # created only now, once the model is loaded: the bridge counts fused-state publishers
+        # to know the predictor is ready, and a subscriber seen on observations has the network
+        self.pub_state = self.create_publisher(LinkState, ros_io.TOPIC_FUSED_STATE,
+                                               ros_io.QOS_STEP)
+        self.pub_fc = self.create_publisher(LinkForecast, ros_io.TOPIC_FORECAST, ros_io.QOS_STEP)
         self.create_subscription(CameraObservation, ros_io.TOPIC_OBSERVATIONS, self.on_observation,
                                  ros_io.QOS_STEP)
         self.get_logger().info(f'network {self.net.name!r}: {len(self.net.links)} links; '

@@ -26,6 +26,13 @@ from torch import nn
 import torch.nn.functional as F
 
 
+def softmax_last(x: torch.Tensor) -> torch.Tensor:
+    """Softmax over the last dimension, written out: on CPU torch's softmax over short rows
+    (12 steps, 19 links) is ~4x slower than these vectorised element-wise ops."""
+    e = (x - x.amax(dim=-1, keepdim=True)).exp()
+    return e / e.sum(dim=-1, keepdim=True)
+
+
 def normalized_adjacency(adjacency: Sequence[Sequence[float]]) -> torch.Tensor:
     """D~^-1 A~ with A~ = A + I (row-normalised, so a directed graph needs no symmetric D)."""
     a = torch.as_tensor(adjacency, dtype=torch.float32)
@@ -54,7 +61,7 @@ class GraphConv(nn.Module):
 
     def forward(self, h: torch.Tensor) -> torch.Tensor:
         """:param h: [batch, steps, links, d_model] -> same shape."""
-        s = torch.softmax(h @ h.transpose(-1, -2) / math.sqrt(self.d_model), dim=-1)
+        s = softmax_last(h @ h.transpose(-1, -2) / math.sqrt(self.d_model))
         return F.gelu((self.a_norm * s) @ self.weight(h))
 
 
@@ -79,9 +86,16 @@ class ConvAttention(nn.Module):
         self.out = nn.Linear(d_model, d_model)
 
     def _conv(self, conv: nn.Conv2d, x: torch.Tensor) -> torch.Tensor:
-        # x: [b, t, n, d] -> [b, d, t, n], causal pad on time, conv, back to [b, t, n, d]
-        y = F.pad(x.permute(0, 3, 1, 2), (0, 0, self.kernel - 1, 0))
-        return conv(y).permute(0, 2, 3, 1)
+        """The causal (kernel, 1) convolution over time, as one matmul on stacked time shifts
+        (the same weights as ``conv``; much faster than CPU conv2d on these small tensors).
+
+        :param x: [b, t, n, d] -> [b, t, n, d]
+        """
+        k, t = self.kernel, x.shape[1]
+        xp = F.pad(x, (0, 0, 0, 0, k - 1, 0))  # zeros before the first step
+        stacked = torch.cat([xp[:, j:j + t] for j in range(k)], dim=-1)  # [b, t, n, k*d]
+        w = conv.weight[..., 0].permute(0, 2, 1).reshape(conv.out_channels, -1)  # [d, k*d]
+        return F.linear(stacked, w, conv.bias)
 
     def forward(self, q: torch.Tensor, k: torch.Tensor, v: torch.Tensor,
                 causal: bool = False) -> torch.Tensor:
@@ -92,13 +106,16 @@ class ConvAttention(nn.Module):
         def split(x, t):  # [b, t, n, d] -> [b, n, heads, t, d_k]
             return x.reshape(b, t, n, self.heads, self.d_k).permute(0, 2, 3, 1, 4)
 
-        qh = split(self._conv(self.q_conv, q), tq)
-        kh = split(self._conv(self.k_conv, k), tk)
-        vh = split(self.v_proj(v), tk)
-        mask = None
+        qh = split(self._conv(self.q_conv, q), tq).contiguous()
+        kh = split(self._conv(self.k_conv, k), tk).contiguous()
+        vh = split(self.v_proj(v), tk).contiguous()
+        # plain attention: on these small CPU tensors it is several times faster than
+        # scaled_dot_product_attention's masked path
+        scores = (qh @ kh.transpose(-1, -2)) * (1.0 / math.sqrt(self.d_k))
         if causal:
-            mask = torch.ones(tq, tk, dtype=torch.bool, device=q.device).tril()
-        att = F.scaled_dot_product_attention(qh, kh, vh, attn_mask=mask)
+            future = torch.ones(tq, tk, dtype=torch.bool, device=q.device).triu(1)
+            scores = scores.masked_fill(future, float('-inf'))
+        att = softmax_last(scores) @ vh
         return self.out(att.permute(0, 3, 1, 2, 4).reshape(b, tq, n, d))
 
 
@@ -166,7 +183,25 @@ class STGP(nn.Module):
         self.decoder = nn.ModuleList(DecoderLayer(d_model, heads, adjacency, kernel, dropout)
                                      for _ in range(layers))
         self.head = nn.Linear(d_model, 1)
+        self._fast = {}  # (batch, decoder length) -> traced, frozen forward (inference only)
         self.reset_parameters()
+
+    def enable_fast_inference(self, batch: int = 1):
+        """Trace and freeze ``forward`` for every decoder length ``predict()`` uses (TorchScript
+        removes the Python overhead that dominates at batch 1). Inference only: call after the
+        weights are final; the traced copies are not part of the state dict. (torch 2.13 marks
+        TorchScript deprecated in favour of torch.compile, which needs a compiler toolchain at run
+        time; the deprecation warnings are silenced here.)"""
+        import warnings
+        self.eval()
+        n, k = self.n_links, self.horizon
+        x, xt = torch.zeros(batch, k, n, 2), torch.zeros(batch, k, 2)
+        with torch.no_grad(), warnings.catch_warnings():
+            warnings.simplefilter('ignore')
+            for length in range(1, k + 1):
+                example = (x, xt, torch.zeros(batch, length, n, 1), torch.zeros(batch, length, 2))
+                self._fast[(batch, length)] = torch.jit.freeze(torch.jit.trace(self, example))
+        return self
 
     def reset_parameters(self):
         nn.init.normal_(self.link_embedding, std=0.02)
@@ -209,6 +244,7 @@ class STGP(nn.Module):
         y_in = last
         out = None
         for s in range(steps):
-            out = self.forward(x, x_time, y_in, y_time[:, :s + 1])
+            fwd = self._fast.get((x.shape[0], s + 1), self.forward)
+            out = fwd(x, x_time, y_in, y_time[:, :s + 1])
             y_in = torch.cat([last, out[..., None]], dim=1)[:, :s + 2]
         return out

@@ -12,7 +12,7 @@ sumo_bridge:
     lockstep_timeout_s: 5.0   # lockstep: wall seconds to wait for each step's decisions
     startup_timeout_s: 60.0   # lockstep: wall seconds to wait for the graph at start
     controllers: [""]         # cameras lockstep waits for; [""] = every camera
-    wait_for_predictor: true  # lockstep: wait for an observation subscriber before step 0
+    wait_for_predictor: true  # lockstep: wait for the predictor (its fused-state publisher)
     min_truth_subscribers: 0  # lockstep: also wait for this many ground-truth subscribers
     incidents_file: ""        # YAML with incidents: [{link, lanes, start_min, duration_min}]
     initial_orientation: 0    # every camera's orientation at start

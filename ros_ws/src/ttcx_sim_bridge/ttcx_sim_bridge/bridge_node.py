@@ -76,7 +76,8 @@ class Bridge(Node):
         p('controllers', [''], ParameterDescriptor(
             description='camera ids whose controllers lockstep waits for; [""] = every camera'))
         p('wait_for_predictor', True, ParameterDescriptor(
-            description='lockstep: wait for an observation subscriber before step 0'))
+            description='lockstep: wait for the predictor (a fused-state publisher) before '
+                        'step 0'))
         p('min_truth_subscribers', 0, ParameterDescriptor(
             description='lockstep: also wait for this many ground-truth subscribers (recorders, '
                         'evaluators) before step 0'))
@@ -191,7 +192,8 @@ class Bridge(Node):
 
     def _peers_ready(self) -> bool:
         ctrl = self.count_publishers(ros_io.TOPIC_CAMERA_ACTIONS)
-        pred = self.count_subscribers(ros_io.TOPIC_OBSERVATIONS) if \
+        # the predictor creates its fused-state publisher once its model is loaded
+        pred = self.count_publishers(ros_io.TOPIC_FUSED_STATE) if \
             self.get_parameter('wait_for_predictor').value else 1
         truth = self.count_subscribers(ros_io.TOPIC_GROUND_TRUTH)
         return (ctrl >= len(self.expected) and pred >= 1
