@@ -13,7 +13,8 @@ import time
 import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
-from ttcx_msgs.msg import CameraObservation, LinkForecast, LinkState, NetworkDescription
+from ttcx_msgs.msg import (CameraAction, CameraObservation, LinkForecast, LinkState,
+                           NetworkDescription)
 from ttcx_sim_bridge import ros_io
 from ttcx_sim_bridge.network_msgs import network_from_msg
 
@@ -50,6 +51,8 @@ class Predictor(Node):
         self.pending = {}
         self.step = 0
         self.logged_causes = set()
+        self.actions = {}  # step -> {camera: covered links} from /ttcx/camera_actions
+        self.unconfirmed = 0  # links a camera was commanded to cover but no observation showed
         self.create_subscription(NetworkDescription, ros_io.TOPIC_NETWORK, self.on_network,
                                  ros_io.QOS_LATCHED)
 
@@ -82,6 +85,8 @@ class Predictor(Node):
                               self.on_timer)
         else:
             self.create_timer(0.05, self.on_expire, clock=ros_io.wall_clock())
+        self.create_subscription(CameraAction, ros_io.TOPIC_CAMERA_ACTIONS, self.on_action,
+                                 ros_io.QOS_STEP)
         # created only now, once the model is loaded: the bridge counts fused-state publishers
         # to know the predictor is ready, and a subscriber seen on observations has the network
         self.pub_state = self.create_publisher(LinkState, ros_io.TOPIC_FUSED_STATE,
@@ -109,6 +114,12 @@ class Predictor(Node):
         for step, heard in self.assembler.add(obs, time.monotonic()):
             self.on_step(step, heard)
 
+    def on_action(self, msg: CameraAction):
+        """The joint action a_t. The fusion takes a from the observations that arrived (a
+        commanded camera that slewed, or whose message was lost, saw nothing); the actions are
+        kept to count such links, a health signal for the camera path."""
+        self.actions.setdefault(msg.step, {})[msg.camera_id] = set(msg.covered_link_ids)
+
     def on_expire(self):
         for step, heard in self.assembler.expire(time.monotonic()):
             self.on_step(step, heard)
@@ -121,6 +132,10 @@ class Predictor(Node):
         self.step = step
         n = len(self.net.links)
         values, mask = joint_observation(n, heard)
+        commanded = set().union(*self.actions.pop(step, {}).values())
+        self.actions = {k: v for k, v in self.actions.items() if k > step}
+        index = self.net.link_index()
+        self.unconfirmed += sum(1 for lid in commanded if lid in index and not mask[index[lid]])
         fused, status = fuse(values, mask, self.forecast)
         now_s = self.get_clock().now().nanoseconds / 1e9
         self.model.update(fused, mask, (now_s % 86400.0) / 60.0)
@@ -154,6 +169,8 @@ class Predictor(Node):
                 f'step {self.step}: {len(heard)} camera(s) heard, links observed {counts[0]}, '
                 f'predicted {counts[1]}, unknown {counts[3]} of {n}'
                 + (f' (warm-up {hist}/{self.horizon} forecast steps)' if warm else '')
+                + (f'; commanded but unobserved links so far: {self.unconfirmed}'
+                   if self.unconfirmed else '')
                 + (f'; rejected so far: {dict(self.validator.rejected)}'
                    if self.validator.rejected else ''))
         self.step = step + 1
