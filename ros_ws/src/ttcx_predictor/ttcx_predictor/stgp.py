@@ -119,13 +119,18 @@ class ConvAttention(nn.Module):
         return self.out(att.permute(0, 3, 1, 2, 4).reshape(b, tq, n, d))
 
 
+def feed_forward(d_model: int) -> nn.Sequential:
+    """The position-wise feed-forward block of a transformer layer (width 2 d_model)."""
+    return nn.Sequential(nn.Linear(d_model, 2 * d_model), nn.GELU(),
+                         nn.Linear(2 * d_model, d_model))
+
+
 class EncoderLayer(nn.Module):
     def __init__(self, d_model, heads, adjacency, kernel, dropout):
         super().__init__()
         self.att = ConvAttention(d_model, heads, kernel)
         self.gcn = GraphConv(d_model, adjacency)
-        self.ff = nn.Sequential(nn.Linear(d_model, 2 * d_model), nn.GELU(),
-                                nn.Linear(2 * d_model, d_model))
+        self.ff = feed_forward(d_model)
         self.norms = nn.ModuleList(nn.LayerNorm(d_model) for _ in range(3))
         self.drop = nn.Dropout(dropout)
 
@@ -142,8 +147,7 @@ class DecoderLayer(nn.Module):
         self.self_att = ConvAttention(d_model, heads, kernel)
         self.cross_att = ConvAttention(d_model, heads, kernel)
         self.gcn = GraphConv(d_model, adjacency)
-        self.ff = nn.Sequential(nn.Linear(d_model, 2 * d_model), nn.GELU(),
-                                nn.Linear(2 * d_model, d_model))
+        self.ff = feed_forward(d_model)
         self.norms = nn.ModuleList(nn.LayerNorm(d_model) for _ in range(4))
         self.drop = nn.Dropout(dropout)
 
