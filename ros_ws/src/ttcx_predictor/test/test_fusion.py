@@ -64,3 +64,15 @@ def test_joint_observation_is_the_or_of_the_cameras_and_skips_slewing_ones():
            '2': Observation('2', 0, True, {2: 9.0}, {2: 1.0})}
     values, mask = joint_observation(3, obs)
     assert mask.tolist() == [True, False, False] and values[0] == 5.0
+
+
+def test_speeds_fuse_the_latest_observation_and_give_finite_travel_times():
+    from ttcx_predictor.fusion import SpeedFusion
+    f = SpeedFusion([100.0, 200.0, 300.0], [10.0, 10.0, 10.0])
+    s, tt = f.update({})
+    assert s.tolist() == [10.0, 10.0, 10.0] and tt.tolist() == [10.0, 20.0, 30.0]
+    s, tt = f.update({'1': Observation('1', 0, False, {0: 5.0, 1: 0.0}, {0: 5.0, 1: 0.0}),
+                      '2': Observation('2', 0, True, {2: 1.0}, {2: 1.0})})
+    assert s.tolist() == [5.0, 0.0, 10.0] and tt.tolist() == [20.0, 400.0, 30.0]
+    s, _ = f.update({'1': Observation('1', 1, False, {0: 9.0}, {0: float('nan')})})
+    assert s[0] == 5.0  # no vehicle seen: keep the last speed

@@ -154,3 +154,26 @@ class StepAssembler:
         self.first_seen.pop(step, None)
         self.next_step = step + 1
         return step, obs
+
+
+class SpeedFusion:
+    """Fused speeds and travel times: the observed speed where a camera saw vehicles this step,
+    the last observed speed elsewhere, the speed limit before any; travel time = length / speed
+    (speeds floored at ``min_speed`` so a standing queue gives a long, finite time)."""
+
+    def __init__(self, lengths_m: Sequence[float], speed_limits: Sequence[float],
+                 min_speed: float = 0.5):
+        self.lengths = np.asarray(lengths_m, dtype=np.float64)
+        self.last = np.asarray(speed_limits, dtype=np.float64).copy()
+        self.min_speed = min_speed
+
+    def update(self, observations: Mapping[str, Observation]) -> Tuple[np.ndarray, np.ndarray]:
+        """:return: (speeds [links] m/s, travel times [links] s) for this step."""
+        for obs in observations.values():
+            if obs.slewing:
+                continue
+            for i, v in obs.speeds.items():
+                if np.isfinite(v):
+                    self.last[i] = v
+        speeds = self.last.copy()
+        return speeds, self.lengths / np.maximum(speeds, self.min_speed)

@@ -19,7 +19,7 @@ from ttcx_sim_bridge import ros_io
 from ttcx_sim_bridge.network_msgs import network_from_msg
 
 from .fusion import (fuse, joint_observation, ObservationValidator, PersistenceForecaster,
-                     StepAssembler)
+                     SpeedFusion, StepAssembler)
 
 
 class Predictor(Node):
@@ -78,6 +78,8 @@ class Predictor(Node):
         else:
             self.model = PersistenceForecaster(len(self.net.links))
         self.forecast = np.full(len(self.net.links), np.nan)
+        self.speed_fusion = SpeedFusion([lk.length_m for lk in self.net.links],
+                                        [lk.speed_limit for lk in self.net.links])
         self.assembler = StepAssembler([c.camera_id for c in self.net.cameras],
                                        self.get_parameter('step_timeout_s').value)
         if self.trigger == 'timer':
@@ -144,10 +146,11 @@ class Predictor(Node):
             self.model.history_steps // self.every
         warm = hist < self.horizon
         stamp = self.get_clock().now().to_msg()
+        speeds, travel_times = self.speed_fusion.update(heard)
         state = LinkState(step=self.step, interval_s=float(self.net.step_s), ground_truth=False,
                           warmup=warm, link_ids=list(self.net.link_ids),
-                          volumes=fused.tolist(), speeds=[float('nan')] * n,
-                          travel_times=[float('nan')] * n, statuses=status.tolist())
+                          volumes=fused.tolist(), speeds=speeds.tolist(),
+                          travel_times=travel_times.tolist(), statuses=status.tolist())
         state.header.stamp = stamp
         self.pub_state.publish(state)
         if self.step % self.every == 0:
