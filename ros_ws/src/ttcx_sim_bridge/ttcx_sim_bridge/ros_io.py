@@ -9,9 +9,11 @@ from typing import Callable
 
 import rclpy
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import (ExternalShutdownException, MultiThreadedExecutor,
+                             SingleThreadedExecutor)
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 
 NS = '/ttcx'
 TOPIC_NETWORK = f'{NS}/network'  # ttcx_msgs/NetworkDescription, latched
@@ -63,23 +65,30 @@ def _teardown_watchdog(grace_s: float):
 
 
 def run(make_node: Callable[[], Node], args=None, threads: int = 1) -> int:
-    """Jazzy-style main: init, spin until Ctrl-C or external shutdown, clean up.
+    """Jazzy-style main: init, spin until SIGINT/SIGTERM or external shutdown, clean up.
 
+    Signals are handled here, not by rclpy: its handler thread was seen (twice, under load) to
+    swallow SIGINT and SIGTERM so that a node never stopped. The executor spins in short slices
+    so that Python's own handler runs within 0.1 s of a signal.
     A node that raises ``SystemExit`` from a callback ends the process with that code (e.g. a
     finished simulation); an exception during construction is printed and gives exit code 1.
     """
-    rclpy.init(args=args)
+    import signal
+    import threading
+    stop = threading.Event()
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
     _teardown_watchdog(8.0)  # the launcher waits 10 s after SIGINT
     code = 0
     node = None
     try:
         node = make_node()
-        if threads > 1:
-            executor = MultiThreadedExecutor(num_threads=threads)
-            executor.add_node(node)
-            executor.spin()
-        else:
-            rclpy.spin(node)
+        executor = MultiThreadedExecutor(num_threads=threads) if threads > 1 else \
+            SingleThreadedExecutor()
+        executor.add_node(node)
+        while not stop.is_set() and rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except SystemExit as e:
