@@ -12,6 +12,17 @@ args:
   end_min: 1440.0      # simulated end (a whole day by default)
   mode: lockstep       # lockstep | free_run
   model: flatbush_stgp # predictor: a shipped STGP model, a checkpoint path, or "" (persistence)
+  forecast_every: 5    # predictor cycle in control steps (paper: 5; 1 = forecast every minute)
+  blind_after: -1      # >= 0: predictor-only baseline, observations discarded from this step
+  incidents_file: ""   # YAML with an incidents: list (lane closures), e.g. for the link task
+  policy: picol        # picol | static | round_robin | uniform | greedy
+  task: network        # picol/greedy loss: network | route | link
+  epsilon: 0.0         # picol exploration (paper: 0 network, 0.3 route and link)
+  gamma: 1.0           # picol learning rate (paper: 1)
+  forget: 0.0          # picol: discount of old log-weights (0 = the paper's PiCOL)
+  warmup_steps: 60     # uniformly random steps before PiCOL takes over (paper: one hour)
+  origin: ""           # task=route: trip origin node (paper: 12)
+  destination: ""      # task=route: trip destination node (paper: 8)
 cameras: ["1", "2", "3", "4", "5", "6"]
 use_sim_time: false   # per node below: the bridge publishes /clock, the others follow it
 nodes:
@@ -20,13 +31,15 @@ nodes:
     executable: sumo_bridge
     params: [ttcx_sim_bridge/sumo_bridge.yaml]
     parameters: {scenario: "${scenario}", seed: "${seed}", begin_min: "${begin_min}",
-                 end_min: "${end_min}", mode: "${mode}", min_truth_subscribers: 1}
+                 end_min: "${end_min}", mode: "${mode}", min_truth_subscribers: 1,
+                 incidents_file: "${incidents_file}"}
     required: true     # the day is over when the bridge exits: the graph shuts down
   - name: predictor
     package: ttcx_predictor
     executable: predictor_node
     params: [ttcx_predictor/predictor.yaml]
-    parameters: {use_sim_time: true, model_path: "${model}"}
+    parameters: {use_sim_time: true, model_path: "${model}", forecast_every: "${forecast_every}",
+                 blind_after_step: "${blind_after}"}
   - name: monitor      # writes summary.json / summary.png into the run folder at the end
     package: ttcx_sim_bridge
     executable: monitor
@@ -37,4 +50,8 @@ nodes:
     package: ttcx_controller
     executable: controller_node
     params: [ttcx_controller/controller.yaml]
-    parameters: {camera_id: "${camera}", seed: "${seed}", use_sim_time: true}
+    parameters: {camera_id: "${camera}", seed: "${seed}", use_sim_time: true,
+                 policy: "${policy}", task: "${task}", epsilon: "${epsilon}", gamma: "${gamma}",
+                 forget: "${forget}", warmup_steps: "${warmup_steps}", origin: "${origin}",
+                 destination: "${destination}",
+                 policy_file: "${run_dir}/policies/"}  # resumed after a respawn (--respawn)

@@ -455,6 +455,8 @@ def build_env(args) -> Dict[str, str]:
     env['PYTHONUNBUFFERED'] = '1'
     env['RCUTILS_LOGGING_BUFFERED_STREAM'] = '0'
     env.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
+    # one id per launch: a respawned controller resumes its policy file only within its run
+    env['TTCX_RUN_ID'] = f'{time.strftime("%Y%m%d-%H%M%S")}-{os.getpid()}'
     return env
 
 

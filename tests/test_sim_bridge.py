@@ -64,7 +64,8 @@ def lockstep_run(spawn, env, tmp_path, seed, tag):
     os.environ['ROS_DOMAIN_ID'] = env['ROS_DOMAIN_ID']
     rec = Recorder()
     try:
-        proc, out = spawn(LAUNCH + ['--arg', f'seed={seed}', '--arg', 'begin_min=420.0',
+        proc, out = spawn(LAUNCH + ['--arg', f'seed={seed}', '--arg', 'policy=round_robin',
+                                    '--arg', 'begin_min=420.0',
                                     '--arg', 'end_min=432.0', '--log-dir', str(tmp_path / tag),
                                     # the monitor and this recorder
                                     '--set', 'sumo_bridge.min_truth_subscribers=2'], env)

@@ -14,4 +14,4 @@ nodes:
     package: ttcx_controller
     executable: controller_node
     params: [ttcx_controller/controller.yaml]
-    parameters: {camera_id: "${camera}", step_s: 0.2}
+    parameters: {camera_id: "${camera}", step_s: 0.2, policy: round_robin}

@@ -1,12 +1,26 @@
 """One controller per pan-tilt camera: decides the camera's orientation every control step,
 publishes the decision (CameraAction) and commands the camera through SetTilt.
 
-Now runs the baseline policies (static, round_robin, uniform); PiCOL arrives with issue 5 on the
-same interface. The node only converts messages; the policy is ``ttcx_controller.baselines``.
+Policies: PiCOL (default; ``task`` network | route | link) and the baselines static,
+round_robin, uniform, greedy. With ``trigger: fused_state`` it decides step t + 1 when the fused
+state of step t arrives; PiCOL and greedy also need the other cameras' step-t actions
+(/ttcx/camera_actions) and wait up to ``peer_timeout_s`` for them (a peer still missing then is
+taken at its last known orientation, counted and logged).
+
+Bad input is refused with a logged reason and a counter and the controller keeps its last good
+policy: a fused state with unknown links, wrong array lengths or NaN where a value is claimed;
+another camera's action for an orientation it does not have; a policy file that does not parse
+or belongs to another camera, network, policy or task (then it starts fresh).
+
+The node only converts messages; the policies are ``ttcx_controller.picol`` and
+``ttcx_controller.baselines``, the policy file ``ttcx_controller.persist``.
 """
 
+from collections import Counter
+import os
+from pathlib import Path
 import sys
-import zlib
+import time
 
 import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor
@@ -16,12 +30,23 @@ from ttcx_msgs.srv import SetTilt
 from ttcx_sim_bridge import ros_io
 from ttcx_sim_bridge.network_msgs import network_from_msg
 
-from .baselines import make_policy, PolicyConfig, POLICIES
+from . import persist
+from .baselines import camera_rng, make_policy, PolicyConfig, POLICIES
+from .picol import coverage, Feedback, make_loss, orientation_masks, TASKS
 
 
-def camera_rng(seed: int, camera_id: str) -> np.random.Generator:
-    """The camera's own generator: one seed for the run, a distinct stream per camera."""
-    return np.random.default_rng([int(seed), zlib.crc32(camera_id.encode())])
+def check_state(msg: LinkState, index) -> str:
+    """'' when the fused state is usable, else why not."""
+    n = len(msg.link_ids)
+    if not (len(msg.volumes) == n and len(msg.travel_times) == n and len(msg.statuses) == n):
+        return 'array length mismatch'
+    if set(msg.link_ids) != set(index) or n != len(index):
+        unknown = sorted(set(msg.link_ids) - set(index))
+        return f'unknown links {unknown[:3]}' if unknown else 'links missing'
+    for v, s in zip(msg.volumes, msg.statuses):
+        if s != LinkState.STATUS_UNKNOWN and not (np.isfinite(v) and v >= 0):
+            return 'non-finite or negative volume on a link with a value'
+    return ''
 
 
 class Controller(Node):
@@ -30,7 +55,18 @@ class Controller(Node):
         super().__init__('controller')
         d = self.declare_parameter
         d('camera_id', '', ParameterDescriptor(description='camera this controller drives'))
-        d('policy', 'round_robin', ParameterDescriptor(description=f'one of {POLICIES}'))
+        d('policy', 'picol', ParameterDescriptor(description=f'one of {POLICIES}'))
+        d('task', 'network', ParameterDescriptor(description=f'picol/greedy loss: {TASKS}'))
+        d('gamma', 1.0, ParameterDescriptor(description='picol learning rate (paper: 1)',
+                                          dynamic_typing=True))
+        d('epsilon', 0.0, ParameterDescriptor(
+            description='picol exploration (paper: 0 network, 0.3 route/link)',
+            dynamic_typing=True))
+        d('warmup_steps', 60, ParameterDescriptor(description='uniform random steps first'))
+        d('forget', 0.0, ParameterDescriptor(
+            description='picol: discount of old log-weights; 0 = the paper', dynamic_typing=True))
+        d('origin', '', ParameterDescriptor(description='task=route: origin node'))
+        d('destination', '', ParameterDescriptor(description='task=route: destination node'))
         d('static_orientation', 0, ParameterDescriptor(description="orientation for 'static'"))
         d('dwell_steps', 5, ParameterDescriptor(description='steps per orientation, round_robin'))
         d('seed', 0, ParameterDescriptor(description="seed of this camera's random generator"))
@@ -39,21 +75,32 @@ class Controller(Node):
         d('trigger', 'fused_state', ParameterDescriptor(
             description='fused_state: decide step t+1 when the fused state of step t arrives '
                         '(lockstep with the bridge); timer: decide on a clock'))
+        d('peer_timeout_s', 2.0, ParameterDescriptor(
+            description="wall seconds to wait for the other cameras' actions of a step"))
+        d('policy_file', '', ParameterDescriptor(
+            description='JSON file the policy is saved to every step and resumed from (a folder'
+                        ' ending in / holds policy_<camera_id>.json); "" = none'))
         self.camera_id = str(self.get_parameter('camera_id').value)
         if not self.camera_id:
-            self.get_logger().fatal('parameter camera_id is required')
-            raise SystemExit(2)
-        policy = self.get_parameter('policy').value
+            self._fatal('parameter camera_id is required')
+        self.policy_name = self.get_parameter('policy').value
+        self.task = self.get_parameter('task').value
         if self.get_parameter('trigger').value not in ('fused_state', 'timer'):
-            self.get_logger().fatal('trigger must be fused_state or timer')
-            raise SystemExit(2)
-        if policy not in POLICIES:
-            self.get_logger().fatal(f'policy {policy!r} unknown; known: {", ".join(POLICIES)}')
-            raise SystemExit(2)
+            self._fatal('trigger must be fused_state or timer')
+        if self.policy_name not in POLICIES:
+            self._fatal(f'policy {self.policy_name!r} unknown; known: {", ".join(POLICIES)}')
+        if self.task not in TASKS:
+            self._fatal(f'task {self.task!r} unknown; known: {", ".join(TASKS)}')
         self.policy = None
         self.camera = None
         self.step = 0
         self.rejected = 0
+        self.refused = Counter()  # bad input by cause
+        self.logged = set()
+        self.peer_timeouts = 0
+        self.peer_actions = {}  # step -> {camera: orientation}
+        self.last_known = {}  # camera -> (step, orientation) of its latest action heard
+        self.waiting = None  # (step to decide, fused LinkState, deadline)
         self.tilt = self.create_client(SetTilt, ros_io.SRV_SET_TILT)
         self.queued = None
         self.create_timer(0.02, self.flush, clock=ros_io.wall_clock())  # also under sim time
@@ -61,61 +108,178 @@ class Controller(Node):
                                  ros_io.QOS_LATCHED)
         self.get_logger().info(f'camera {self.camera_id}: waiting for {ros_io.TOPIC_NETWORK}')
 
+    def _fatal(self, text: str):
+        self.get_logger().fatal(text)
+        raise SystemExit(2)
+
+    def _refuse(self, cause: str, detail: str = ''):
+        self.refused[cause] += 1
+        if cause not in self.logged:  # once per cause; the counter keeps the rest
+            self.logged.add(cause)
+            self.get_logger().warn(f'camera {self.camera_id}: refused {cause}{detail} (further '
+                                   'ones are only counted)')
+
     def on_network(self, msg: NetworkDescription):
         if self.policy is not None:
             return
+        g = lambda name: self.get_parameter(name).value  # noqa: E731
         try:
-            net = network_from_msg(msg)
-            self.camera = net.camera(self.camera_id)
-            config = PolicyConfig(num_orientations=self.camera.num_orientations,
-                                  static_orientation=self.get_parameter('static_orientation').value,
-                                  dwell_steps=self.get_parameter('dwell_steps').value)
+            self.net = network_from_msg(msg)
+            self.camera = self.net.camera(self.camera_id)
+            self.index = self.net.link_index()
+            self.config = PolicyConfig(num_orientations=self.camera.num_orientations,
+                                       static_orientation=g('static_orientation'),
+                                       dwell_steps=g('dwell_steps'), gamma=float(g('gamma')),
+                                       epsilon=float(g('epsilon')),
+                                       warmup_steps=g('warmup_steps'),
+                                       forget=float(g('forget')))
+            self.policy = self._new_policy()
         except (KeyError, ValueError) as e:
-            self.get_logger().fatal(f'camera {self.camera_id}: {e}')
-            raise SystemExit(2) from e
-        self.policy = make_policy(self.get_parameter('policy').value, config,
-                                  camera_rng(self.get_parameter('seed').value, self.camera_id))
+            self._fatal(f'camera {self.camera_id}: {e}')
+        self.peers = [c.camera_id for c in self.net.cameras if c.camera_id != self.camera_id]
+        self.meta = {'camera_id': self.camera_id, 'fingerprint': self.net.fingerprint(),
+                     'policy': self.policy_name, 'task': self.task,
+                     'run_id': os.environ.get('TTCX_RUN_ID', '')}
+        self.policy_file = Path(g('policy_file')) if g('policy_file') else None
+        if self.policy_file is not None and (self.policy_file.is_dir()
+                                             or g('policy_file').endswith('/')):
+            self.policy_file = self.policy_file / f'policy_{self.camera_id}.json'
+        if self.policy_file is not None:
+            step, why = persist.load(self.policy_file, self.meta, self.policy)
+            if step is None:
+                self.policy = self._new_policy()  # whatever a failed load touched is dropped
+                if why != 'no policy file yet':
+                    self._refuse('policy file', f' {self.policy_file}: {why}; starting fresh')
+            else:
+                self.step = step
+                self.get_logger().info(f'camera {self.camera_id}: resumed the policy from '
+                                       f'{self.policy_file} at step {step}')
         # created only now: the bridge counts these publishers to know the controllers are ready
         self.pub = self.create_publisher(CameraAction, ros_io.TOPIC_CAMERA_ACTIONS,
                                          ros_io.QOS_STEP)
-        trigger = self.get_parameter('trigger').value
-        if trigger == 'timer':
-            period = self.get_parameter('step_s').value or net.step_s
+        self.create_subscription(CameraAction, ros_io.TOPIC_CAMERA_ACTIONS, self.on_action,
+                                 ros_io.QOS_STEP)
+        if g('trigger') == 'timer':
+            period = g('step_s') or self.net.step_s
             self.create_timer(period, self.on_timer)
             how = f'every {period} s'
         else:
             self.create_subscription(LinkState, ros_io.TOPIC_FUSED_STATE, self.on_fused,
                                      ros_io.QOS_STEP)
             how = f'on {ros_io.TOPIC_FUSED_STATE}'
+        extra = (f', task {self.task}, gamma {self.config.gamma}, epsilon '
+                 f'{self.config.epsilon}, warm-up {self.config.warmup_steps} steps'
+                 if self.policy_name == 'picol' else '')
         self.get_logger().info(f'camera {self.camera_id} at node {self.camera.node_id}: policy '
-                               f'{self.policy.name}, {config.num_orientations} orientations, '
-                               f'deciding {how}')
+                               f'{self.policy_name}{extra}, {self.config.num_orientations} '
+                               f'orientations, deciding {how}')
+
+    def _new_policy(self):
+        loss = make_loss(self.task, self.net, self.get_parameter('origin').value,
+                         self.get_parameter('destination').value) \
+            if self.policy_name in ('picol', 'greedy') else None
+        return make_policy(self.policy_name, self.config,
+                           camera_rng(self.get_parameter('seed').value, self.camera_id),
+                           orientation_masks(self.net, self.camera_id), loss)
+
+    # -- inputs -----------------------------------------------------------------------------
+    def on_action(self, msg: CameraAction):
+        if msg.camera_id == self.camera_id:
+            return
+        try:
+            cam = self.net.camera(msg.camera_id)
+        except KeyError:
+            self._refuse('action from an unknown camera', f' {msg.camera_id!r}')
+            return
+        if not 0 <= msg.orientation < cam.num_orientations:
+            self._refuse('action naming an orientation its camera does not have',
+                         f' (camera {msg.camera_id}: {msg.orientation}, has '
+                         f'0..{cam.num_orientations - 1})')
+            return
+        self.peer_actions.setdefault(msg.step, {})[msg.camera_id] = int(msg.orientation)
+        if msg.step >= self.last_known.get(msg.camera_id, (-1, 0))[0]:
+            self.last_known[msg.camera_id] = (msg.step, int(msg.orientation))
+        self.try_decide()
 
     def on_timer(self):
-        self.decide(self.step)
+        self.decide(self.step, None)
         self.step += 1
 
     def on_fused(self, msg: LinkState):
-        if msg.step + 1 < self.step:
+        if msg.step + 1 < self.step or (self.waiting and self.waiting[0] >= msg.step + 1):
             return  # an old or repeated state
-        self.step = msg.step + 1
-        self.decide(self.step)
+        if self.waiting is not None:  # a newer state arrived: decide the pending step now
+            self.try_decide(force=True)
+        why = check_state(msg, self.index)
+        if why:
+            self._refuse('fused state', f' of step {msg.step}: {why}; keeping the last good '
+                                        'policy')
+            self.waiting = (msg.step + 1, None, 0.0)
+        else:
+            self.waiting = (msg.step + 1, msg, time.monotonic()
+                            + self.get_parameter('peer_timeout_s').value)
+        self.try_decide()
 
-    def decide(self, step: int):
-        k, probs = self.policy.decide(step)
+    # -- deciding ---------------------------------------------------------------------------
+    def try_decide(self, force: bool = False):
+        if self.waiting is None:
+            return
+        step, msg, deadline = self.waiting
+        if msg is None:
+            self.waiting = None
+            self.decide(step, None)
+            return
+        t = msg.step
+        acts = self.peer_actions.get(t, {})
+        missing = [c for c in self.peers if c not in acts] \
+            if self.policy.needs_others and t >= 1 else []
+        if missing and not force and time.monotonic() < deadline:
+            return
+        if missing:
+            self.peer_timeouts += 1
+            self.get_logger().warn(f'camera {self.camera_id}: step {t}: no action from cameras '
+                                   f'{missing} within peer_timeout_s; taking their last known '
+                                   f'orientation ({self.peer_timeouts} so far)')
+        self.waiting = None
+        known = {c: 0 for c in self.peers}  # step 0: every camera at its initial orientation
+        if t >= 1:
+            known.update({c: self.last_known[c][1] for c in self.peers if c in self.last_known})
+            known.update(acts)
+        order = [self.index[lid] for lid in msg.link_ids]
+        vol = np.empty(len(order))
+        tt = np.empty(len(order))
+        vol[order] = msg.volumes
+        tt[order] = msg.travel_times
+        fb = Feedback(t, vol, tt, coverage(self.net, known, exclude=self.camera_id))
+        self.peer_actions = {s: a for s, a in self.peer_actions.items() if s > t}
+        self.decide(step, fb)
+
+    def decide(self, step: int, fb):
+        self.step = step
+        k, probs = self.policy.decide(step, fb)
         links = list(self.camera.orientations[k].link_ids)
         msg = CameraAction(camera_id=self.camera_id, step=step, orientation=k,
                            covered_link_ids=links, probabilities=[float(p) for p in probs],
-                           policy=self.policy.name)
+                           policy=self.policy_name)
         msg.header.stamp = self.get_clock().now().to_msg()
         self.pub.publish(msg)
         self.queued = SetTilt.Request(camera_id=self.camera_id, orientation=k, step=step,
                                       probabilities=msg.probabilities)
         self.flush()
+        if self.policy_file is not None:
+            try:
+                persist.save(self.policy_file, self.meta, step + 1, self.policy)
+            except OSError as e:
+                self._refuse('policy file write', f' {self.policy_file}: {e}')
+        if step % 60 == 0 and (self.refused or self.peer_timeouts):
+            self.get_logger().info(f'camera {self.camera_id}: step {step}; refused so far '
+                                   f'{dict(self.refused)}, peer timeouts {self.peer_timeouts}')
 
     def flush(self):
         """Send the latest command once the set-tilt service is discovered (a newer decision
-        replaces one that could not be sent yet)."""
+        replaces one that could not be sent yet); also ends a wait for peers that timed out."""
+        if self.waiting is not None:
+            self.try_decide()
         if self.queued is not None and self.tilt.service_is_ready():
             self.tilt.call_async(self.queued).add_done_callback(self.on_tilt_done)
             self.queued = None

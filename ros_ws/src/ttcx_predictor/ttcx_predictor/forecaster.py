@@ -37,6 +37,21 @@ def resolve_model(name_or_path: str) -> Path:
                      f'(shipped: {", ".join(shipped) or "none"})')
 
 
+_LOADED = {}
+
+
+def _load(path: str, link_ids, fingerprint: str):
+    """Load and trace a checkpoint once per process (tracing takes seconds; the traced model
+    holds no run state, so in-process experiments share it between runs)."""
+    key = (path, link_ids, fingerprint)
+    if key not in _LOADED:
+        from .train import load_checkpoint
+        model, ckpt = load_checkpoint(Path(path), list(link_ids), fingerprint)
+        model.enable_fast_inference(batch=1)
+        _LOADED[key] = (model, ckpt)
+    return _LOADED[key]
+
+
 class STGPForecaster:
     """STGP from a checkpoint. Control steps (e.g. 1 min) are averaged into model steps (e.g.
     5 min); a link counts as observed in a model step when a camera saw it in any of its control
@@ -48,11 +63,9 @@ class STGPForecaster:
 
     def __init__(self, checkpoint_path, link_ids: List[str], fingerprint: str = '',
                  control_step_min: float = 1.0, threads: int = 1):
-        from .train import load_checkpoint
         torch.set_num_threads(threads)
-        self.model, ckpt = load_checkpoint(resolve_model(str(checkpoint_path)), link_ids,
-                                           fingerprint)
-        self.model.enable_fast_inference(batch=1)
+        self.model, ckpt = _load(str(resolve_model(str(checkpoint_path))), tuple(link_ids),
+                                 fingerprint)
         self.norm = Normalizer.from_dict(ckpt['norm'])
         self.horizon = self.model.horizon
         self.step_min = float(ckpt['step_min'])

@@ -100,8 +100,8 @@ def joint_observation(num_links: int, observations: Mapping[str, Observation]):
     """Combine the step's observations: :return: (values [links], mask [links])."""
     values = np.zeros(num_links)
     mask = np.zeros(num_links, dtype=bool)
-    for obs in observations.values():
-        if obs.slewing:
+    for _, obs in sorted(observations.items()):  # camera order: the same result however
+        if obs.slewing:                            # the observations arrived
             continue
         for i, v in obs.volumes.items():
             values[i] = v
@@ -169,7 +169,7 @@ class SpeedFusion:
 
     def update(self, observations: Mapping[str, Observation]) -> Tuple[np.ndarray, np.ndarray]:
         """:return: (speeds [links] m/s, travel times [links] s) for this step."""
-        for obs in observations.values():
+        for _, obs in sorted(observations.items()):
             if obs.slewing:
                 continue
             for i, v in obs.speeds.items():

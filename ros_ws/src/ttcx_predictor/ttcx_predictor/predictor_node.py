@@ -2,9 +2,9 @@
 (s^f = s^c + s_hat * (1 - a)) and publishes the fused LinkState; every ``forecast_every`` steps it
 publishes a K-step LinkForecast.
 
-Now forecasts with the persistence baseline; the STGP model arrives with issue 4 behind the same
-forecaster interface. The node only converts messages; the algorithms are
-``ttcx_predictor.fusion``.
+The forecaster is STGP (``model_path``) or persistence. The node only converts messages; one
+step is ``ttcx_predictor.core.PredictorCore`` (the in-process experiments run the same core), the
+minute of day it is given is the observations' stamp (deterministic in lockstep).
 """
 
 import sys
@@ -18,8 +18,8 @@ from ttcx_msgs.msg import (CameraAction, CameraObservation, LinkForecast, LinkSt
 from ttcx_sim_bridge import ros_io
 from ttcx_sim_bridge.network_msgs import network_from_msg
 
-from .fusion import (fuse, joint_observation, ObservationValidator, PersistenceForecaster,
-                     SpeedFusion, StepAssembler)
+from .core import make_forecaster, PredictorCore
+from .fusion import ObservationValidator, StepAssembler
 
 
 class Predictor(Node):
@@ -38,6 +38,8 @@ class Predictor(Node):
                         'later step began, or step_timeout_s passed); timer: on a clock'))
         self.declare_parameter('step_timeout_s', 2.0, ParameterDescriptor(
             description='trigger=observations: wall seconds a partial step waits'))
+        self.declare_parameter('blind_after_step', -1, ParameterDescriptor(
+            description='>= 0: predictor-only baseline, observations discarded from this step on'))
         self.trigger = self.get_parameter('trigger').value
         if self.trigger not in ('observations', 'timer'):
             self.get_logger().fatal(f'trigger must be observations or timer, not {self.trigger!r}')
@@ -65,21 +67,15 @@ class Predictor(Node):
             self.get_logger().fatal(f'bad network description: {e}')
             raise SystemExit(2) from e
         self.validator = ObservationValidator(self.net.link_ids)
-        path = self.get_parameter('model_path').value
-        if path:
-            from .forecaster import STGPForecaster
-            try:
-                self.model = STGPForecaster(path, list(self.net.link_ids),
-                                            self.net.fingerprint(), self.net.step_s / 60.0)
-            except (ValueError, OSError) as e:
-                self.get_logger().fatal(f'model_path: {e}')
-                raise SystemExit(2) from e
-            self.horizon = self.model.horizon
-        else:
-            self.model = PersistenceForecaster(len(self.net.links))
-        self.forecast = np.full(len(self.net.links), np.nan)
-        self.speed_fusion = SpeedFusion([lk.length_m for lk in self.net.links],
-                                        [lk.speed_limit for lk in self.net.links])
+        try:
+            model = make_forecaster(self.net, self.get_parameter('model_path').value)
+        except (ValueError, OSError) as e:
+            self.get_logger().fatal(f'model_path: {e}')
+            raise SystemExit(2) from e
+        self.core = PredictorCore(self.net, model, self.horizon, self.every,
+                                  self.get_parameter('blind_after_step').value)
+        self.model, self.horizon = model, self.core.horizon
+        self.stamps = {}  # step -> end-of-step time [s] from the observations' stamps
         self.assembler = StepAssembler([c.camera_id for c in self.net.cameras],
                                        self.get_parameter('step_timeout_s').value)
         if self.trigger == 'timer':
@@ -110,6 +106,7 @@ class Predictor(Node):
                 self.get_logger().warn(f'rejected observation from camera {msg.camera_id!r}: '
                                        f'{cause} (further rejections are only counted)')
             return
+        self.stamps[msg.step] = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
         if self.trigger == 'timer':
             self.pending[obs.camera_id] = obs
             return
@@ -133,45 +130,40 @@ class Predictor(Node):
     def on_step(self, step, heard):
         self.step = step
         n = len(self.net.links)
-        values, mask = joint_observation(n, heard)
         commanded = set().union(*self.actions.pop(step, {}).values())
         self.actions = {k: v for k, v in self.actions.items() if k > step}
+        end_s = self.stamps.pop(step, None)
+        if end_s is None:  # nothing heard for this step: the clock
+            end_s = self.get_clock().now().nanoseconds / 1e9
+        self.stamps = {k: v for k, v in self.stamps.items() if k > step}
+        out = self.core.step(step, heard, (end_s % 86400.0) / 60.0)
         index = self.net.link_index()
-        self.unconfirmed += sum(1 for lid in commanded if lid in index and not mask[index[lid]])
-        fused, status = fuse(values, mask, self.forecast)
-        now_s = self.get_clock().now().nanoseconds / 1e9
-        self.model.update(fused, mask, (now_s % 86400.0) / 60.0)
-        # history in forecast steps (STGP counts its own model steps; persistence control steps)
-        hist = self.model.history_steps if self.model.name == 'stgp' else \
-            self.model.history_steps // self.every
-        warm = hist < self.horizon
+        self.unconfirmed += sum(1 for lid in commanded
+                                if lid in index and not out.observed[index[lid]])
         stamp = self.get_clock().now().to_msg()
-        speeds, travel_times = self.speed_fusion.update(heard)
-        state = LinkState(step=self.step, interval_s=float(self.net.step_s), ground_truth=False,
-                          warmup=warm, link_ids=list(self.net.link_ids),
-                          volumes=fused.tolist(), speeds=speeds.tolist(),
-                          travel_times=travel_times.tolist(), statuses=status.tolist())
+        state = LinkState(step=step, interval_s=float(self.net.step_s), ground_truth=False,
+                          warmup=out.warmup, link_ids=list(self.net.link_ids),
+                          volumes=out.volumes.tolist(), speeds=out.speeds.tolist(),
+                          travel_times=out.travel_times.tolist(), statuses=out.status.tolist())
         state.header.stamp = stamp
         self.pub_state.publish(state)
-        if self.step % self.every == 0:
-            fc = self.model.forecast(self.horizon)
-            self.forecast = fc[0]
+        if out.forecast is not None:
             step_min = getattr(self.model, 'step_min', self.net.step_s * self.every / 60.0)
-            msg = LinkForecast(step=self.step,
-                               forecast_step_s=float(60.0 * step_min),
-                               horizon=self.horizon,
-                               history_steps=hist,
-                               warmup=warm, model=self.model.name,
+            msg = LinkForecast(step=step, forecast_step_s=float(60.0 * step_min),
+                               horizon=self.horizon, history_steps=out.history_steps,
+                               warmup=out.warmup, model=self.model.name,
                                link_ids=list(self.net.link_ids),
-                               volumes=fc.ravel().tolist())
+                               volumes=out.forecast.ravel().tolist())
             msg.header.stamp = stamp
             self.pub_fc.publish(msg)
-        if self.step % 60 == 0:
-            counts = np.bincount(status, minlength=4)
+        if step % 60 == 0:
+            counts = np.bincount(out.status, minlength=4)
             self.get_logger().info(
-                f'step {self.step}: {len(heard)} camera(s) heard, links observed {counts[0]}, '
+                f'step {step}: {len(heard)} camera(s) heard, links observed {counts[0]}, '
                 f'predicted {counts[1]}, unknown {counts[3]} of {n}'
-                + (f' (warm-up {hist}/{self.horizon} forecast steps)' if warm else '')
+                + (f' (warm-up {out.history_steps}/{self.horizon} forecast steps)'
+                   if out.warmup else '')
+                + (' (predictor-only: observations discarded)' if self.core.blind(step) else '')
                 + (f'; commanded but unobserved links so far: {self.unconfirmed}'
                    if self.unconfirmed else '')
                 + (f'; rejected so far: {dict(self.validator.rejected)}'

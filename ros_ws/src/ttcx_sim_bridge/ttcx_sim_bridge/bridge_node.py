@@ -203,12 +203,10 @@ class Bridge(Node):
         if self.wall_start is None:
             self.wall_start = time.monotonic()
         now = self.sim.time_s
-        start, lift = self.closures.due(now)
-        for c in lift:
-            self.sim.reopen(c.link_id, c.lanes)
+        started, lifted = self.closures.apply(self.sim)
+        for c in lifted:
             self.get_logger().info(f'{c.incident_id}: link {c.link_id} reopened at {now:.0f} s')
-        for c in start:
-            lanes = self.sim.close_lanes(c.link_id, c.lanes)
+        for c, lanes in started:
             self.get_logger().info(f'{c.incident_id}: link {c.link_id} lanes {lanes} closed at '
                                    f'{now:.0f} s for {c.duration_s / 60:.0f} min')
         try:

@@ -174,6 +174,16 @@ class ClosureSchedule:
         self.done += lift
         return start, lift
 
+    def apply(self, sim) -> Tuple[List[Tuple[Closure, List[int]]], List[Closure]]:
+        """Lift and start what is due at the twin's current time (before its next step).
+
+        :return: ([(closure started, lanes closed)], [closures lifted])
+        """
+        start, lift = self.due(sim.time_s)
+        for c in lift:
+            sim.reopen(c.link_id, c.lanes)
+        return [(c, sim.close_lanes(c.link_id, c.lanes)) for c in start], lift
+
 
 def closures_from_yaml(data, where: str = 'incidents') -> List[Closure]:
     """Closures from a scenario file's ``incidents:`` list (validated by ClosureSchedule.add)::

@@ -2,8 +2,10 @@
 captured, how far the fused state was from the truth, where camera 1 looked.
 
 Fed step by step (by ``monitor_node`` or an in-process experiment) with the ground truth, the
-fused state and the cameras' orientations; ``write()`` leaves ``summary.json`` and
-``summary.png`` in the run folder.
+fused state, the forecasts and the cameras' orientations; ``write()`` leaves ``summary.json``,
+``summary.png`` and ``trace.npz`` (every per-step array, what the experiments' metrics are
+computed from: the same file whether the run was in-process or through the graph) in the run
+folder.
 
 Metrics per hour k, the paper's Eq. obs-maemape and fu-maemape (L1 norms over links, averaged
 over the hour's steps; s the true volumes, a the joint action, s^c = s * a, s^f the fused state):
@@ -31,15 +33,51 @@ class RunSummary:
     observed: Dict[int, np.ndarray] = field(default_factory=dict)  # step -> [links] bool
     orientations: Dict[str, Dict[int, int]] = field(default_factory=dict)  # camera -> step -> k
     start_s: Optional[float] = None  # simulation time at the start of the first step
+    truth_tt: Dict[int, np.ndarray] = field(default_factory=dict)  # step -> [links] s
+    fused_tt: Dict[int, np.ndarray] = field(default_factory=dict)
+    forecasts: Dict[int, np.ndarray] = field(default_factory=dict)  # step made -> [links] next
 
-    def add_truth(self, step: int, volumes, time_s: float):
+    def add_truth(self, step: int, volumes, time_s: float, travel_times=None):
         self.truth[step] = np.asarray(volumes, dtype=np.float64)
+        if travel_times is not None:
+            self.truth_tt[step] = np.asarray(travel_times, dtype=np.float64)
         if self.start_s is None or step == 0:
             self.start_s = time_s - (step + 1) * self.step_s
 
-    def add_fused(self, step: int, volumes, observed_mask):
+    def add_fused(self, step: int, volumes, observed_mask, travel_times=None):
         self.fused[step] = np.asarray(volumes, dtype=np.float64)
         self.observed[step] = np.asarray(observed_mask, dtype=bool)
+        if travel_times is not None:
+            self.fused_tt[step] = np.asarray(travel_times, dtype=np.float64)
+
+    def add_forecast(self, step: int, next_volumes):
+        """The first step of the forecast made at ``step`` (used by the fusion after it)."""
+        self.forecasts[step] = np.asarray(next_volumes, dtype=np.float64)
+
+    def predicted(self, step: int) -> np.ndarray:
+        """s_hat_t: the latest forecast made before ``step`` (NaN before the first)."""
+        made = [k for k in self.forecasts if k < step]
+        if not made:
+            return np.full(len(self.link_ids), np.nan)
+        return self.forecasts[max(made)]
+
+    def trace(self) -> Dict[str, np.ndarray]:
+        """Every per-step array over ``steps()`` (missing travel times: NaN, orientations: -1)."""
+        steps = self.steps()
+        n = len(self.link_ids)
+        nan = np.full(n, np.nan)
+        out = {'steps': np.array(steps, dtype=np.int64),
+               'link_ids': np.array(self.link_ids, dtype=str),
+               'step_s': np.float64(self.step_s), 'start_s': np.float64(self.start_s or 0.0),
+               'truth': np.array([self.truth[t] for t in steps]).reshape(-1, n),
+               'fused': np.array([self.fused[t] for t in steps]).reshape(-1, n),
+               'observed': np.array([self.observed[t] for t in steps]).reshape(-1, n),
+               'truth_tt': np.array([self.truth_tt.get(t, nan) for t in steps]).reshape(-1, n),
+               'fused_tt': np.array([self.fused_tt.get(t, nan) for t in steps]).reshape(-1, n),
+               'predicted': np.array([self.predicted(t) for t in steps]).reshape(-1, n)}
+        for cam, ks in sorted(self.orientations.items()):
+            out[f'orientation_{cam}'] = np.array([ks.get(t, -1) for t in steps], dtype=np.int64)
+        return out
 
     def add_orientation(self, camera_id: str, step: int, orientation: int):
         self.orientations.setdefault(camera_id, {})[step] = int(orientation)
@@ -76,6 +114,7 @@ class RunSummary:
         summary = {'title': title, 'steps': len(self.steps()), 'step_s': self.step_s,
                    'links': list(self.link_ids), 'hourly': rows}
         (folder / 'summary.json').write_text(json.dumps(summary, indent=1))
+        np.savez_compressed(folder / 'trace.npz', **self.trace())
         if rows:
             self.plot(folder / 'summary.png', rows, title)
         return summary

@@ -1,7 +1,7 @@
 """Monitor node: records the ground truth, the fused state and the camera actions of a simulated
 run and, when the graph shuts down, writes ``summary.json`` and ``summary.png`` (hourly ObsMAPE,
-FusionMAPE, network volume, camera 1's orientation) into ``output_dir``. The metrics and the plot
-are ``ttcx_sim_bridge.monitor``.
+FusionMAPE, network volume, camera 1's orientation) and ``trace.npz`` into ``output_dir``. The
+metrics and the plot are ``ttcx_sim_bridge.monitor``.
 """
 
 from pathlib import Path
@@ -9,7 +9,7 @@ import sys
 
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
-from ttcx_msgs.msg import CameraObservation, LinkState, NetworkDescription
+from ttcx_msgs.msg import CameraObservation, LinkForecast, LinkState, NetworkDescription
 
 from . import ros_io
 from .monitor import RunSummary
@@ -39,14 +39,22 @@ class Monitor(Node):
                                  ros_io.QOS_STEP)
         self.create_subscription(LinkState, ros_io.TOPIC_GROUND_TRUTH, self.on_truth,
                                  ros_io.QOS_STEP)
+        self.create_subscription(LinkForecast, ros_io.TOPIC_FORECAST, self.on_forecast,
+                                 ros_io.QOS_STEP)
 
     def on_truth(self, msg: LinkState):
         stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-        self.summary.add_truth(msg.step, msg.volumes, stamp)
+        self.summary.add_truth(msg.step, msg.volumes, stamp, msg.travel_times)
 
     def on_fused(self, msg: LinkState):
         self.summary.add_fused(msg.step, msg.volumes,
-                               [s == LinkState.STATUS_OBSERVED for s in msg.statuses])
+                               [s == LinkState.STATUS_OBSERVED for s in msg.statuses],
+                               msg.travel_times)
+
+    def on_forecast(self, msg: LinkForecast):
+        n = len(msg.link_ids)
+        if n and len(msg.volumes) >= n:
+            self.summary.add_forecast(msg.step, msg.volumes[:n])
 
     def on_obs(self, msg: CameraObservation):
         self.summary.add_orientation(msg.camera_id, msg.step, msg.orientation)

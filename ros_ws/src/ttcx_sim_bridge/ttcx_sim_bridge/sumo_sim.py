@@ -8,7 +8,7 @@ Per control step and link the twin measures, over 1-s simulation steps:
 
 - volume [veh/h]: vehicles that *entered* the link during the step, times 3600 / step;
 - space-mean speed [m/s]: mean of the vehicles' speeds over the step, weighted by presence
-  (NaN when no vehicle was on the link);
+  (NaN when no vehicle was on the link; 0 while every lane of the link is closed);
 - travel time [s]: length / speed, free-flow time when the link was empty, +inf while every lane
   of the link is closed.
 
@@ -232,6 +232,7 @@ class SumoSim:
         for lid, lanes in self.closed.items():
             if len(lanes) >= self.lanes[self.index[lid]]:
                 tt[self.index[lid]] = math.inf
+                speeds[self.index[lid]] = 0.0  # a camera sees a closed road: nothing moves
         m = StepMeasurement(step=self.step, time_s=self.time_s, entered=entered, volumes=volumes,
                             speeds=speeds, travel_times=tt,
                             vehicles=int(sim.getMinExpectedNumber()), teleports=teleports)

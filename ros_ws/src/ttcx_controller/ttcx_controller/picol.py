@@ -1,0 +1,341 @@
+"""PiCOL: predictive correlated online learning for pan-tilt cameras (pure Python + numpy).
+
+Each camera i keeps a policy pi^i over its orientations and, after every step t, applies the
+paper's correlated exponential weight with EXP3 exploration (Eq. co-ew, exp3)::
+
+    pi_{t+1}(a) = (1 - eps) * pi_t(a) exp(-gamma L(a, a_t^-i; s^f_t)) / Z + eps / |A^i|
+
+where a_t^-i is what the other cameras covered at step t and s^f_t the fused state. All three
+tasks' losses are "the share of a weight vector w_t the joint action leaves uncovered"::
+
+    L(a; w) = sum_l w_l (1 - a_l) / sum_l w_l
+
+- network (maximum flow capture): w = fused volumes (Eq. network-loss);
+- link (change-point detection): w = |delta|, the relative change of the fused volume from the
+  previous step (Eq. link-loss);
+- route: w = fused travel times on the links of the origin-destination subgraph G_od. The paper
+  writes <a, s> with a the chosen path; for a camera's action that would reward watching short,
+  empty links, so we weight the candidate paths' links by their travel time instead: cameras are
+  pushed to keep the slow (uncertain, incident-prone) links of the trip observed.
+
+Policies decide step t + 1 from the feedback of step t. The first ``warmup_steps`` steps are
+uniformly random (the paper's one-hour warm-up); every draw comes from the camera's own seeded
+generator. ``forget`` > 0 (beyond the paper) discounts old log-weights so a policy can recover
+an orientation it had written off when traffic changes; 0 is the faithful PiCOL.
+"""
+
+from dataclasses import dataclass
+import itertools
+from typing import Dict, List, Mapping, Optional, Sequence, Tuple
+
+import numpy as np
+
+TASKS = ('network', 'route', 'link')
+
+
+@dataclass
+class Feedback:
+    """What a camera's controller knows after step ``step``."""
+
+    step: int
+    volumes: np.ndarray  # [links] fused volumes, veh/h
+    travel_times: np.ndarray  # [links] fused travel times, s
+    others: np.ndarray  # [links] bool: covered by the other cameras at this step
+
+
+def orientation_masks(net, camera_id: str) -> np.ndarray:
+    """[orientations, links] bool: the links each orientation of the camera covers."""
+    index = net.link_index()
+    cam = net.camera(camera_id)
+    masks = np.zeros((cam.num_orientations, len(net.links)), dtype=bool)
+    for k, o in enumerate(cam.orientations):
+        masks[k, [index[lid] for lid in o.link_ids]] = True
+    return masks
+
+
+def coverage(net, orientations: Mapping[str, int], exclude: str = '') -> np.ndarray:
+    """[links] bool: the OR of what the cameras in ``orientations`` cover (minus ``exclude``)."""
+    index = net.link_index()
+    out = np.zeros(len(net.links), dtype=bool)
+    for cam in net.cameras:
+        k = orientations.get(cam.camera_id)
+        if cam.camera_id == exclude or k is None:
+            continue
+        for lid in cam.orientations[k].link_ids:
+            out[index[lid]] = True
+    return out
+
+
+# -- losses ----------------------------------------------------------------------------------
+
+class NetworkLoss:
+    name = 'network'
+
+    def weights(self, fb: Feedback) -> np.ndarray:
+        return np.nan_to_num(np.asarray(fb.volumes, dtype=np.float64), nan=0.0).clip(min=0.0)
+
+    def state_dict(self) -> Dict:
+        return {}
+
+    def load_state_dict(self, state: Dict) -> None:
+        pass
+
+
+class LinkLoss:
+    """w = |s_t - s_{t-1}| / max(s_{t-1}, floor): the relative change (floor keeps it finite on
+    a link that was empty)."""
+
+    name = 'link'
+
+    def __init__(self, floor: float = 60.0):
+        self.floor = floor
+        self.prev: Optional[np.ndarray] = None
+
+    def weights(self, fb: Feedback) -> np.ndarray:
+        s = np.nan_to_num(np.asarray(fb.volumes, dtype=np.float64), nan=0.0).clip(min=0.0)
+        prev, self.prev = self.prev, s
+        if prev is None:
+            return np.zeros_like(s)
+        return np.abs(s - prev) / np.maximum(prev, self.floor)
+
+    def state_dict(self) -> Dict:
+        return {'prev': None if self.prev is None else self.prev.tolist()}
+
+    def load_state_dict(self, state: Dict) -> None:
+        prev = state.get('prev')
+        self.prev = None if prev is None else np.asarray(prev, dtype=np.float64)
+
+
+class RouteLoss:
+    """w = fused travel time on the links of G_od (0 elsewhere)."""
+
+    name = 'route'
+
+    def __init__(self, od_mask: np.ndarray):
+        self.od = np.asarray(od_mask, dtype=bool)
+
+    def weights(self, fb: Feedback) -> np.ndarray:
+        tt = np.asarray(fb.travel_times, dtype=np.float64)
+        return np.where(self.od & np.isfinite(tt), tt, 0.0).clip(min=0.0)
+
+    def state_dict(self) -> Dict:
+        return {}
+
+    def load_state_dict(self, state: Dict) -> None:
+        pass
+
+
+def od_subgraph(net, origin: str, destination: str) -> np.ndarray:
+    """[links] bool: the links of G_od, the smallest subgraph holding every o-d path: a link
+    (u, v) is in it when u is reachable from o and d from v without passing through o again or
+    leaving d (boundary nodes other than o and d are dead ends)."""
+    nodes = {n.id: n for n in net.nodes}
+    for n in (origin, destination):
+        if n not in nodes:
+            raise ValueError(f'unknown node {n!r}')
+    through = {n.id for n in net.nodes if n.kind != 'boundary'} | {origin, destination}
+    out_links: Dict[str, List] = {}
+    in_links: Dict[str, List] = {}
+    for lk in net.links:
+        out_links.setdefault(lk.from_node, []).append(lk)
+        in_links.setdefault(lk.to_node, []).append(lk)
+
+    def reach(start, edges, nxt, stop):
+        seen, todo = {start}, [start]
+        while todo:
+            u = todo.pop()
+            if u == stop:
+                continue
+            for lk in edges.get(u, []):
+                v = nxt(lk)
+                if v not in seen and v in through:
+                    seen.add(v)
+                    todo.append(v)
+        return seen
+
+    fwd = reach(origin, out_links, lambda lk: lk.to_node, destination)
+    bwd = reach(destination, in_links, lambda lk: lk.from_node, origin)
+    mask = np.array([lk.from_node in fwd and lk.to_node in bwd and lk.from_node != destination
+                     and lk.to_node != origin for lk in net.links])
+    if not mask.any():
+        raise ValueError(f'no path from node {origin} to node {destination}')
+    return mask
+
+
+def make_loss(task: str, net=None, origin: str = '', destination: str = ''):
+    if task == 'network':
+        return NetworkLoss()
+    if task == 'link':
+        return LinkLoss()
+    if task == 'route':
+        if net is None or not origin or not destination:
+            raise ValueError('task route needs the network, an origin and a destination node')
+        return RouteLoss(od_subgraph(net, origin, destination))
+    raise ValueError(f'unknown task {task!r}; known: {", ".join(TASKS)}')
+
+
+def uncovered_share(cover: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """L(a; w) for each row of ``cover`` ([..., links] bool)."""
+    total = float(w.sum())
+    if total <= 0:
+        return np.zeros(cover.shape[:-1])
+    return 1.0 - (cover.astype(np.float64) @ w) / total
+
+
+def draw(rng: np.random.Generator, probs: np.ndarray) -> int:
+    """One orientation from ``probs`` (one uniform draw)."""
+    c = np.cumsum(probs)
+    return int(min(np.searchsorted(c, rng.random() * c[-1], side='right'), len(probs) - 1))
+
+
+# -- the PiCOL policy -----------------------------------------------------------------------
+
+class PiCOL:
+    """One camera's PiCOL controller (correlated exponential weights + EXP3 exploration)."""
+
+    name = 'picol'
+    needs_others = True
+
+    def __init__(self, masks: np.ndarray, loss, rng: np.random.Generator, gamma: float = 1.0,
+                 epsilon: float = 0.0, warmup_steps: int = 60, forget: float = 0.0):
+        if not (gamma > 0 and 0 <= epsilon <= 1 and 0 <= forget < 1 and warmup_steps >= 1):
+            raise ValueError('need gamma > 0, 0 <= epsilon <= 1, 0 <= forget < 1, '
+                             'warmup_steps >= 1')
+        self.masks = np.asarray(masks, dtype=bool)
+        self.k = len(self.masks)
+        self.loss = loss
+        self.rng = rng
+        self.gamma, self.epsilon, self.forget = float(gamma), float(epsilon), float(forget)
+        self.warmup_steps = int(warmup_steps)
+        self.log_pi = np.full(self.k, -np.log(self.k))
+        self.last_losses = np.zeros(self.k)
+        self.updates = 0
+
+    @property
+    def probabilities(self) -> np.ndarray:
+        return np.exp(self.log_pi)
+
+    def update(self, w: np.ndarray, others: np.ndarray) -> None:
+        """pi_{t+1} from pi_t and the step's weights (Eq. exp3), in the log domain so that a
+        policy that has converged never underflows."""
+        losses = uncovered_share(self.masks | others, w)
+        lp = (1.0 - self.forget) * self.log_pi - self.gamma * losses
+        lp -= _logsumexp(lp)
+        if self.epsilon > 0:
+            lp = np.log((1.0 - self.epsilon) * np.exp(lp) + self.epsilon / self.k)
+        self.log_pi = lp
+        self.last_losses = losses
+        self.updates += 1
+
+    def decide(self, step: int, fb: Optional[Feedback]) -> Tuple[int, np.ndarray]:
+        """The orientation for ``step`` from the feedback of step - 1 (None: none yet)."""
+        if fb is not None:
+            w = self.loss.weights(fb)  # every step: the link loss tracks the previous state
+            if step >= self.warmup_steps:
+                self.update(w, np.asarray(fb.others, dtype=bool))
+        if step < self.warmup_steps:
+            return int(self.rng.integers(self.k)), np.full(self.k, 1.0 / self.k)
+        p = self.probabilities
+        p = p / p.sum()
+        return draw(self.rng, p), p
+
+    def state_dict(self) -> Dict:
+        return {'log_pi': self.log_pi.tolist(), 'updates': self.updates,
+                'rng': self.rng.bit_generator.state, 'loss': self.loss.state_dict()}
+
+    def load_state_dict(self, state: Dict) -> None:
+        log_pi = np.asarray(state['log_pi'], dtype=np.float64)
+        if log_pi.shape != (self.k,) or not np.all(np.isfinite(log_pi) | (log_pi == -np.inf)):
+            raise ValueError(f'log_pi must be {self.k} finite numbers')
+        if abs(np.exp(log_pi).sum() - 1.0) > 1e-6:
+            raise ValueError('policy probabilities do not sum to 1')
+        self.rng.bit_generator.state = state['rng']
+        self.loss.load_state_dict(state.get('loss', {}))
+        self.log_pi = log_pi
+        self.updates = int(state.get('updates', 0))
+
+
+class Greedy:
+    """Best response on the fused state: the orientation with the least loss given what the
+    others covered at the last step (ties: lowest index). Deterministic; no exploration."""
+
+    name = 'greedy'
+    needs_others = True
+
+    def __init__(self, masks: np.ndarray, loss, rng: np.random.Generator, initial: int = 0):
+        self.masks = np.asarray(masks, dtype=bool)
+        self.loss = loss
+        self.rng = rng
+        self.current = initial
+
+    def decide(self, step: int, fb: Optional[Feedback]) -> Tuple[int, np.ndarray]:
+        if fb is not None:
+            losses = uncovered_share(self.masks | np.asarray(fb.others, dtype=bool),
+                                     self.loss.weights(fb))
+            self.current = int(np.argmin(losses))
+        p = np.zeros(len(self.masks))
+        p[self.current] = 1.0
+        return self.current, p
+
+    def state_dict(self) -> Dict:
+        return {'current': self.current, 'rng': self.rng.bit_generator.state,
+                'loss': self.loss.state_dict()}
+
+    def load_state_dict(self, state: Dict) -> None:
+        cur = int(state['current'])
+        if not 0 <= cur < len(self.masks):
+            raise ValueError(f'current orientation {cur} out of range')
+        self.current = cur
+        self.rng.bit_generator.state = state['rng']
+        self.loss.load_state_dict(state.get('loss', {}))
+
+
+def _logsumexp(x: np.ndarray) -> float:
+    m = float(np.max(x))
+    return m + float(np.log(np.exp(x - m).sum()))
+
+
+# -- the joint action space: hindsight oracle and regret ---------------------------------------
+
+class JointActions:
+    """Every joint action of the network's cameras (the product of their orientations) as
+    coverage masks, for the hindsight oracle and regret (|A| = prod |A^i|)."""
+
+    def __init__(self, net, limit: int = 200_000):
+        self.cameras = [c.camera_id for c in net.cameras]
+        sizes = [c.num_orientations for c in net.cameras]
+        self.size = int(np.prod(sizes))
+        if self.size > limit:
+            raise ValueError(f'{self.size} joint actions: too many to enumerate (limit {limit})')
+        per = [orientation_masks(net, c) for c in self.cameras]
+        self.combos = np.array(list(itertools.product(*[range(s) for s in sizes])), dtype=int)
+        self.masks = np.zeros((self.size, len(net.links)), dtype=bool)
+        for j, m in enumerate(per):
+            self.masks |= m[self.combos[:, j]]
+
+    def best(self, w: np.ndarray) -> Dict[str, int]:
+        """The joint action covering the most weight (first one on ties)."""
+        j = int(np.argmax(self.masks.astype(np.float64) @ w))
+        return {c: int(self.combos[j, i]) for i, c in enumerate(self.cameras)}
+
+    def losses(self, w: np.ndarray) -> np.ndarray:
+        return uncovered_share(self.masks, w)
+
+
+def regret(joint: JointActions, weights: Sequence[np.ndarray],
+           covers: Sequence[np.ndarray]) -> Dict[str, float]:
+    """Cumulative loss of the played joint actions against the best fixed joint action in
+    hindsight (true weights per step), and normalised by sqrt(2 T K ln K) (K = |A|)."""
+    w = np.asarray(weights, dtype=np.float64)
+    c = np.asarray(covers, dtype=bool)
+    if len(w) == 0:
+        return {'regret': float('nan'), 'normalized': float('nan'), 'steps': 0}
+    played = sum(float(uncovered_share(ci[None], wi)[0]) for ci, wi in zip(c, w))
+    fixed = np.zeros(joint.size)
+    for wi in w:
+        fixed += joint.losses(wi)
+    best = float(fixed.min())
+    t, k = len(w), joint.size
+    bound = float(np.sqrt(2.0 * t * k * np.log(k))) if k > 1 else 1.0
+    return {'regret': played - best, 'normalized': (played - best) / bound, 'steps': t,
+            'played_loss': played, 'best_fixed_loss': best}

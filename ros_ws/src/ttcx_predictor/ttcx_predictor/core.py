@@ -1,0 +1,78 @@
+"""One predictor step, shared by the predictor node and the in-process experiments (no rclpy):
+fuse the step's observations with the forecast in use, feed the forecaster, and every
+``forecast_every`` steps forecast K steps ahead. The same inputs give the same outputs in both.
+
+``blind_after`` >= 0 gives the paper's predictor-only baseline: from that step on observations
+are discarded and the model is fed its own forecast (fused = forecast).
+"""
+
+from dataclasses import dataclass
+from typing import Mapping, Optional
+
+import numpy as np
+
+from .fusion import fuse, joint_observation, Observation, PersistenceForecaster, SpeedFusion
+
+
+@dataclass
+class FusedStep:
+    step: int
+    volumes: np.ndarray  # [links] fused veh/h
+    status: np.ndarray  # [links] OBSERVED / PREDICTED / UNKNOWN
+    observed: np.ndarray  # [links] bool, the joint observation mask
+    speeds: np.ndarray  # [links] m/s
+    travel_times: np.ndarray  # [links] s
+    predicted: np.ndarray  # [links] the forecast this step was fused with (NaN: none yet)
+    warmup: bool
+    history_steps: int
+    forecast: Optional[np.ndarray] = None  # [K, links] when this step forecast
+
+
+def make_forecaster(net, model_path: str = ''):
+    """STGP from a checkpoint (or a shipped model name); "" = persistence."""
+    if model_path:
+        from .forecaster import STGPForecaster
+        return STGPForecaster(model_path, list(net.link_ids), net.fingerprint(),
+                              net.step_s / 60.0)
+    return PersistenceForecaster(len(net.links))
+
+
+class PredictorCore:
+
+    def __init__(self, net, model, horizon: int = 12, forecast_every: int = 5,
+                 blind_after: int = -1):
+        self.net = net
+        self.model = model
+        self.horizon = getattr(model, 'horizon', horizon)
+        self.every = int(forecast_every)
+        self.blind_after = int(blind_after)
+        self.n = len(net.links)
+        self.forecast = np.full(self.n, np.nan)
+        self.speed_fusion = SpeedFusion([lk.length_m for lk in net.links],
+                                        [lk.speed_limit for lk in net.links])
+
+    def blind(self, step: int) -> bool:
+        return 0 <= self.blind_after <= step
+
+    def step(self, step: int, heard: Mapping[str, Observation], minute: float) -> FusedStep:
+        """:param minute: minute of the day at the end of the step."""
+        predicted = self.forecast.copy()
+        if self.blind(step):
+            values = np.nan_to_num(predicted, nan=0.0)
+            mask = np.zeros(self.n, dtype=bool)
+            fused, status = fuse(values, mask, predicted)
+            self.model.update(fused, np.isfinite(predicted), minute)
+            heard = {}
+        else:
+            values, mask = joint_observation(self.n, heard)
+            fused, status = fuse(values, mask, predicted)
+            self.model.update(fused, mask, minute)
+        hist = self.model.history_steps if self.model.name == 'stgp' else \
+            self.model.history_steps // self.every
+        speeds, travel_times = self.speed_fusion.update(heard)
+        out = FusedStep(step, fused, status, mask, speeds, travel_times, predicted,
+                        hist < self.horizon, hist)
+        if step % self.every == 0:
+            out.forecast = self.model.forecast(self.horizon)
+            self.forecast = out.forecast[0]
+        return out
