@@ -23,6 +23,7 @@ args:
   warmup_steps: 60     # uniformly random steps before PiCOL takes over (paper: one hour)
   origin: ""           # task=route: trip origin node (paper: 12)
   destination: ""      # task=route: trip destination node (paper: 8)
+  trip_start_min: 290.0 # route planner trip mode (origin/destination set): departure minute
 cameras: ["1", "2", "3", "4", "5", "6"]
 use_sim_time: false   # per node below: the bridge publishes /clock, the others follow it
 nodes:
@@ -45,6 +46,11 @@ nodes:
     executable: monitor
     parameters: {output_dir: "${run_dir}", title: "TTC-X on ${scenario}, seed ${seed}",
                  use_sim_time: true}
+  - name: route_planner # plan_route service; with origin/destination: the re-planned trip
+    package: ttcx_controller
+    executable: route_planner
+    parameters: {trip_origin: "${origin}", trip_destination: "${destination}",
+                 trip_start_min: "${trip_start_min}", use_sim_time: true}
   - name: controller_${camera}
     per_camera: true
     package: ttcx_controller

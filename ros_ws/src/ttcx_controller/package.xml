@@ -10,6 +10,7 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>ttcx_msgs</exec_depend>
   <exec_depend>ttcx_sim_bridge</exec_depend>
+  <exec_depend>ttcx_predictor</exec_depend>
   <exec_depend>std_msgs</exec_depend>
 
   <test_depend>python3-pytest</test_depend>

@@ -24,6 +24,8 @@ setup(
     entry_points={
         'console_scripts': [
             'controller_node = ttcx_controller.controller_node:main',
+            'route_planner = ttcx_controller.route_planner_node:main',
+            'experiment = ttcx_controller.experiments:main',
         ],
     },
 )

@@ -257,6 +257,11 @@ class Controller(Node):
     def decide(self, step: int, fb):
         self.step = step
         k, probs = self.policy.decide(step, fb)
+        if self.policy_file is not None:  # on disk before the command goes out
+            try:
+                persist.save(self.policy_file, self.meta, step + 1, self.policy)
+            except OSError as e:
+                self._refuse('policy file write', f' {self.policy_file}: {e}')
         links = list(self.camera.orientations[k].link_ids)
         msg = CameraAction(camera_id=self.camera_id, step=step, orientation=k,
                            covered_link_ids=links, probabilities=[float(p) for p in probs],
@@ -266,11 +271,6 @@ class Controller(Node):
         self.queued = SetTilt.Request(camera_id=self.camera_id, orientation=k, step=step,
                                       probabilities=msg.probabilities)
         self.flush()
-        if self.policy_file is not None:
-            try:
-                persist.save(self.policy_file, self.meta, step + 1, self.policy)
-            except OSError as e:
-                self._refuse('policy file write', f' {self.policy_file}: {e}')
         if step % 60 == 0 and (self.refused or self.peer_timeouts):
             self.get_logger().info(f'camera {self.camera_id}: step {step}; refused so far '
                                    f'{dict(self.refused)}, peer timeouts {self.peer_timeouts}')

@@ -26,7 +26,7 @@ an orientation it had written off when traffic changes; 0 is the faithful PiCOL.
 
 from dataclasses import dataclass
 import itertools
-from typing import Dict, List, Mapping, Optional, Sequence, Tuple
+from typing import Dict, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -125,41 +125,34 @@ class RouteLoss:
         pass
 
 
-def od_subgraph(net, origin: str, destination: str) -> np.ndarray:
-    """[links] bool: the links of G_od, the smallest subgraph holding every o-d path: a link
-    (u, v) is in it when u is reachable from o and d from v without passing through o again or
-    leaving d (boundary nodes other than o and d are dead ends)."""
-    nodes = {n.id: n for n in net.nodes}
+def od_subgraph(net, origin: str, destination: str, max_paths: int = 100_000) -> np.ndarray:
+    """[links] bool: the links of G_od, the smallest subgraph holding every simple o-d path
+    (boundary nodes other than o and d are ends, not ways through). Enumerated with networkx;
+    past ``max_paths`` paths (large networks) it keeps the links found so far plus every link
+    between nodes reachable from o and reaching d, a superset."""
+    import itertools
+
+    import networkx as nx
+    kinds = {n.id: n.kind for n in net.nodes}
     for n in (origin, destination):
-        if n not in nodes:
+        if n not in kinds:
             raise ValueError(f'unknown node {n!r}')
-    through = {n.id for n in net.nodes if n.kind != 'boundary'} | {origin, destination}
-    out_links: Dict[str, List] = {}
-    in_links: Dict[str, List] = {}
+    g = nx.DiGraph()
     for lk in net.links:
-        out_links.setdefault(lk.from_node, []).append(lk)
-        in_links.setdefault(lk.to_node, []).append(lk)
-
-    def reach(start, edges, nxt, stop):
-        seen, todo = {start}, [start]
-        while todo:
-            u = todo.pop()
-            if u == stop:
-                continue
-            for lk in edges.get(u, []):
-                v = nxt(lk)
-                if v not in seen and v in through:
-                    seen.add(v)
-                    todo.append(v)
-        return seen
-
-    fwd = reach(origin, out_links, lambda lk: lk.to_node, destination)
-    bwd = reach(destination, in_links, lambda lk: lk.from_node, origin)
-    mask = np.array([lk.from_node in fwd and lk.to_node in bwd and lk.from_node != destination
-                     and lk.to_node != origin for lk in net.links])
-    if not mask.any():
+        if all(x in (origin, destination) or kinds[x] != 'boundary'
+               for x in (lk.from_node, lk.to_node)):
+            g.add_edge(lk.from_node, lk.to_node)
+    if origin not in g or destination not in g or not nx.has_path(g, origin, destination):
         raise ValueError(f'no path from node {origin} to node {destination}')
-    return mask
+    on = set()
+    paths = nx.all_simple_edge_paths(g, origin, destination)
+    for path in itertools.islice(paths, max_paths):
+        on.update(path)
+    if next(paths, None) is not None:  # too many paths: a superset by reachability
+        fwd = nx.descendants(g, origin) | {origin}
+        bwd = nx.ancestors(g, destination) | {destination}
+        on.update((u, v) for u, v in g.edges if u in fwd and v in bwd)
+    return np.array([(lk.from_node, lk.to_node) in on for lk in net.links])
 
 
 def make_loss(task: str, net=None, origin: str = '', destination: str = ''):

@@ -24,6 +24,7 @@ import sys
 import time
 
 from builtin_interfaces.msg import Time
+import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.duration import Duration
 from rclpy.node import Node
@@ -138,6 +139,8 @@ class Bridge(Node):
         self.desc.header.stamp = sim_time(self.sim.time_s)
         self.pub_net.publish(self.desc)
         self.decided = set()  # cameras whose SetTilt for the next step arrived
+        self.published_at = None  # wall time the last step's observations went out
+        self.latency_ms = []  # observations of step t -> every SetTilt of step t + 1
         self.rejected = 0
         self.timeouts = 0
         self.wall_start = None
@@ -237,6 +240,7 @@ class Bridge(Node):
             msg.header.frame_id = f'camera_{cid}'
             self.pub_obs.publish(msg)
             self._publish_camera_state(cid, stamp)
+        self.published_at = time.monotonic()
         if m.step % 60 == 59:
             wall = time.monotonic() - self.wall_start
             self.get_logger().info(
@@ -249,7 +253,7 @@ class Bridge(Node):
                 f' arrived {self.sim.total_arrived}, teleports {self.sim.total_teleports}, '
                 f'diverted {self.sim.diverted}, unroutable {self.sim.unroutable}, '
                 f'lockstep timeouts {self.timeouts}, '
-                f'rejected tilts {self.rejected}')
+                f'rejected tilts {self.rejected}' + self._latency_text())
             # the last step must reach every reliable subscriber (recorders, the monitor)
             # before this process and its DDS writers are gone
             for pub in (self.pub_truth, self.pub_obs, self.pub_cam):
@@ -259,6 +263,13 @@ class Bridge(Node):
             self.decided = set()
             self.state = 'wait'
             self.deadline = time.monotonic() + self.get_parameter('lockstep_timeout_s').value
+
+    def _latency_text(self) -> str:
+        if not self.latency_ms:
+            return ''
+        p50, p99 = np.percentile(self.latency_ms, [50, 99])
+        return (f'; observation-to-all-tilt latency p50 {p50:.1f} ms, p99 {p99:.1f} ms, max '
+                f'{max(self.latency_ms):.1f} ms over {len(self.latency_ms)} steps')
 
     def _publish_camera_state(self, cid: str, stamp):
         cam = self.cameras.cams[cid]
@@ -288,6 +299,9 @@ class Bridge(Node):
             self.get_logger().warn(f'set_tilt rejected: {res.message}')
         if request.camera_id in self.cameras.cams and request.step == self.sim.step:
             self.decided.add(request.camera_id)  # rejected or not, the controller has decided
+            if self.published_at is not None and set(self.expected) <= self.decided:
+                self.latency_ms.append(1000.0 * (time.monotonic() - self.published_at))
+                self.published_at = None
         return response
 
     def on_incident(self, request, response):

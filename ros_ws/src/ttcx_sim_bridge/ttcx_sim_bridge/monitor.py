@@ -86,27 +86,7 @@ class RunSummary:
         return sorted(set(self.truth) & set(self.fused))
 
     def hourly(self) -> List[Dict]:
-        steps = self.steps()
-        if not steps:
-            return []
-        per_hour = max(1, int(round(3600 / self.step_s)))
-        rows = []
-        for h0 in range(0, len(steps), per_hour):
-            chunk = steps[h0:h0 + per_hour]
-            s = np.array([self.truth[t] for t in chunk])
-            f = np.array([self.fused[t] for t in chunk])
-            a = np.array([self.observed[t] for t in chunk])
-            total = s.sum(axis=1)
-            ok = total > 0
-            missed = (s * ~a).sum(axis=1)  # ||s^c - s||_1
-            ferr = np.abs(np.nan_to_num(f, nan=0.0) - s).sum(axis=1)  # ||s^f - s||_1
-            rows.append({
-                'hour': (self.start_s or 0.0) / 3600 + h0 * self.step_s / 3600,
-                'steps': len(chunk),
-                'obs_mae': _mean(missed), 'obs_mape': _mean(missed[ok] / total[ok]),
-                'fusion_mae': _mean(ferr), 'fusion_mape': _mean(ferr[ok] / total[ok]),
-                'network_volume': float(s.sum(axis=1).mean())})
-        return rows
+        return hourly_rows(self.trace()) if self.steps() else []
 
     def write(self, folder: Path, title: str = '') -> Dict:
         folder.mkdir(parents=True, exist_ok=True)
@@ -151,6 +131,27 @@ class RunSummary:
         fig.tight_layout()
         fig.savefig(path, dpi=90)
         plt.close(fig)
+
+
+def hourly_rows(trace: Dict[str, np.ndarray]) -> List[Dict]:
+    """The hourly metrics (module docstring) of a trace (``RunSummary.trace()`` / trace.npz)."""
+    step_s = float(trace['step_s'])
+    per_hour = max(1, int(round(3600 / step_s)))
+    rows = []
+    for h0 in range(0, len(trace['steps']), per_hour):
+        sl = slice(h0, h0 + per_hour)
+        s, f, a = trace['truth'][sl], trace['fused'][sl], trace['observed'][sl]
+        total = s.sum(axis=1)
+        ok = total > 0
+        missed = (s * ~a).sum(axis=1)  # ||s^c - s||_1
+        ferr = np.abs(np.nan_to_num(f, nan=0.0) - s).sum(axis=1)  # ||s^f - s||_1
+        rows.append({
+            'hour': float(trace['start_s']) / 3600 + h0 * step_s / 3600,
+            'steps': int(len(s)),
+            'obs_mae': _mean(missed), 'obs_mape': _mean(missed[ok] / total[ok]),
+            'fusion_mae': _mean(ferr), 'fusion_mape': _mean(ferr[ok] / total[ok]),
+            'network_volume': float(total.mean())})
+    return rows
 
 
 def _mean(x) -> float:
