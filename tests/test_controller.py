@@ -172,3 +172,42 @@ def test_controller_refuses_bad_input_keeps_deciding_and_resumes_its_policy(spaw
         assert proc.poll() is None
     finally:
         peer.close()
+
+
+def test_route_planner_serves_plan_route_on_the_fused_travel_times(spawn, same_domain):
+    from ament_index_python.packages import get_package_prefix
+    from ttcx_msgs.srv import PlanRoute
+    exe = os.path.join(get_package_prefix('ttcx_controller'), 'lib/ttcx_controller',
+                       'route_planner')
+    spawn(network_cmd(), same_domain)
+    proc, out = spawn([exe], same_domain)
+    out.wait_for('route planner on', timeout=30)
+    peer = Peer()
+    try:
+        client = peer.node.create_client(PlanRoute, ros_io.SRV_PLAN_ROUTE)
+        assert client.wait_for_service(timeout_sec=15)
+
+        def ask(o, d):
+            fut = client.call_async(PlanRoute.Request(origin=o, destination=d))
+            end = time.monotonic() + 10
+            while not fut.done() and time.monotonic() < end:
+                rclpy.spin_once(peer.node, timeout_sec=0.05)
+            return fut.result()
+        assert not ask('12', '8').success  # no fused state yet
+        idx = peer.net.link_index()
+        state = peer.state(0)
+        state.travel_times[idx['2-1']] = 400.0  # a queue on 2-1: go round by 3-1
+        bad = peer.state(1)
+        bad.travel_times[0] = -1.0
+        peer.fused.publish(state)
+        peer.fused.publish(bad)
+        out.wait_for('refused a link state: fused state: NaN, infinite or negative', timeout=15)
+        r = ask('12', '8')
+        assert r.success and r.route.reachable
+        assert list(r.route.node_ids) == ['12', '6', '4', '3', '1', '8']
+        assert r.route.eta_s == pytest.approx(5 * 20.0)
+        r = ask('12', '99')
+        assert not r.success and "unknown destination node '99'" in r.message
+        assert proc.poll() is None
+    finally:
+        peer.close()

@@ -20,7 +20,6 @@ from rclpy.node import Node
 from ttcx_msgs.msg import LinkState, NetworkDescription, RouteRecommendation
 from ttcx_msgs.srv import PlanRoute
 from ttcx_sim_bridge import ros_io
-from ttcx_sim_bridge.network_msgs import network_from_msg
 
 from .routing import RoutePlanner, Trip
 
@@ -62,11 +61,7 @@ class RoutePlannerNode(Node):
     def on_network(self, msg: NetworkDescription):
         if self.net is not None:
             return
-        try:
-            self.net = network_from_msg(msg)
-        except ValueError as e:
-            self.get_logger().fatal(f'bad network description: {e}')
-            raise SystemExit(2) from e
+        self.net = ros_io.network_or_exit(self, msg)
         self.index = self.net.link_index()
         self.planner = RoutePlanner(self.net)
         o, dst = (self.get_parameter('trip_origin').value,

@@ -16,7 +16,6 @@ from rclpy.node import Node
 from ttcx_msgs.msg import (CameraAction, CameraObservation, LinkForecast, LinkState,
                            NetworkDescription)
 from ttcx_sim_bridge import ros_io
-from ttcx_sim_bridge.network_msgs import network_from_msg
 
 from .core import make_forecaster, PredictorCore
 from .fusion import ObservationValidator, StepAssembler
@@ -61,11 +60,7 @@ class Predictor(Node):
     def on_network(self, msg):
         if self.net is not None:
             return
-        try:
-            self.net = network_from_msg(msg)
-        except ValueError as e:
-            self.get_logger().fatal(f'bad network description: {e}')
-            raise SystemExit(2) from e
+        self.net = ros_io.network_or_exit(self, msg)
         self.validator = ObservationValidator(self.net.link_ids)
         try:
             model = make_forecaster(self.net, self.get_parameter('model_path').value)

@@ -27,6 +27,11 @@ def generate_launch_description():
         DeclareLaunchArgument('seed', default_value='0', description='run seed'),
         DeclareLaunchArgument('mode', default_value='lockstep',
                               description='lockstep (reproducible) or free_run'),
+        DeclareLaunchArgument('policy', default_value='picol',
+                              description='picol | static | round_robin | uniform | greedy'),
+        DeclareLaunchArgument('task', default_value='network',
+                              description='picol loss: network | route | link'),
+        DeclareLaunchArgument('epsilon', default_value='0.0', description='picol exploration'),
         Node(package='ttcx_sim_bridge', executable='sumo_bridge', name='sumo_bridge',
              parameters=[cfg('ttcx_sim_bridge', 'sumo_bridge.yaml'),
                          {'scenario': scenario, 'seed': seed,
@@ -36,10 +41,15 @@ def generate_launch_description():
              parameters=[cfg('ttcx_predictor', 'predictor.yaml'), sim_time]),
         Node(package='ttcx_sim_bridge', executable='monitor', name='monitor',
              parameters=[{'output_dir': 'runs/latest', 'use_sim_time': True}]),
+        Node(package='ttcx_controller', executable='route_planner', name='route_planner',
+             parameters=[sim_time]),
     ]
     actions += [Node(package='ttcx_controller', executable='controller_node',
                      name=f'controller_{c}',
                      parameters=[cfg('ttcx_controller', 'controller.yaml'),
-                                 {'camera_id': c, 'seed': seed}, sim_time])
+                                 {'camera_id': c, 'seed': seed,
+                                  'policy': LaunchConfiguration('policy'),
+                                  'task': LaunchConfiguration('task'),
+                                  'epsilon': LaunchConfiguration('epsilon')}, sim_time])
                 for c in cameras]
     return LaunchDescription(actions)

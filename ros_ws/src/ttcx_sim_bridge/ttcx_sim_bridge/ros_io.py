@@ -40,6 +40,16 @@ QOS_STEP = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST)
 
 
+def network_or_exit(node: Node, msg):
+    """The network of a NetworkDescription; a bad one stops the node (exit 2) with the reason."""
+    from .network_msgs import network_from_msg
+    try:
+        return network_from_msg(msg)
+    except ValueError as e:
+        node.get_logger().fatal(f'bad network description: {e}')
+        raise SystemExit(2) from e
+
+
 def wall_clock() -> Clock:
     """A steady clock for the timers of the graph's own machinery (lockstep polling, retries):
     they keep running under use_sim_time while /clock waits for them. One per node."""
