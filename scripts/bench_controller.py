@@ -62,8 +62,8 @@ def grid_step(n_grid: int, reps: int):
         cfg = make_grid(n_grid, Path(tmp), end_s=60.0, period=10.0, cameras='all')
         net, _, _ = load_scenario(str(cfg), 60.0, str(Path(tmp) / 'cameras.yaml'))
     cams = [c.camera_id for c in net.cameras]
-    pols = {c: PiCOL(orientation_masks(net, c), NetworkLoss(), camera_rng(0, c),
-                     warmup_steps=1) for c in cams}
+    masks = {c: orientation_masks(net, c) for c in cams}
+    pols = {c: PiCOL(masks[c], NetworkLoss(), camera_rng(0, c), warmup_steps=1) for c in cams}
     rng = np.random.default_rng(0)
     n = len(net.links)
     vol = rng.random(n) * 500
@@ -74,26 +74,27 @@ def grid_step(n_grid: int, reps: int):
         # them run in one process, so this is 100 cameras' work in sequence
         full = coverage(net, acts)
         for c in cams:
-            others = full & ~orientation_masks(net, c)[acts[c]]
+            others = full & ~masks[c][acts[c]]
             acts[c] = pols[c].decide(2, Feedback(1, vol, vol, others))[0]
     for _ in range(5):
         one()
     return timed(one, reps), len(cams), n
 
 
-def graph_latency(minutes: float):
+def graph_latency(minutes: float, model: str = 'flatbush_stgp'):
     """Lockstep Flatbush graph with PiCOL and STGP: the bridge reports, per step, the wall time
     from publishing the observations to holding every camera's SetTilt for the next step."""
     with tempfile.TemporaryDirectory() as tmp:
         cmd = [sys.executable, str(ROOT / 'scripts/ttcx_launch.py'),
                str(ROOT / 'graphs/flatbush.yaml'), '--arg', 'begin_min=420.0',
-               '--arg', f'end_min={420.0 + minutes}', '--log-dir', tmp]
+               '--arg', f'end_min={420.0 + minutes}', '--arg', f'model={model}',
+               '--log-dir', tmp]
         r = subprocess.run(cmd, capture_output=True, text=True, timeout=900)
-    m = re.search(r'latency p50 ([\d.]+) ms, p99 ([\d.]+) ms, max ([\d.]+) ms over (\d+) steps',
-                  r.stdout)
+    m = re.search(r'latency p50 ([\d.]+) ms, p95 ([\d.]+) ms, p99 ([\d.]+) ms, max ([\d.]+) ms '
+                  r'over (\d+) steps', r.stdout)
     if r.returncode != 0 or not m:
         raise RuntimeError(f'graph run failed ({r.returncode}):\n{r.stdout[-3000:]}')
-    return dict(zip(('p50_ms', 'p99_ms', 'max_ms', 'steps'),
+    return dict(zip(('p50_ms', 'p95_ms', 'p99_ms', 'max_ms', 'steps'),
                     [float(x) for x in m.groups()]))
 
 
@@ -116,12 +117,16 @@ def main(argv=None) -> int:
     print(f'{ncam} cameras on a {a.grid}x{a.grid} grid ({nlinks} links), one decision step for '
           f'all, in one process: median {np.median(t):.2f} ms, p99 {np.percentile(t, 99):.2f} '
           'ms (goal <= 5 ms)')
-    if not a.skip_graph:
-        g = graph_latency(a.graph_minutes)
-        res['graph_latency'] = g
-        print(f'observation -> all 6 SetTilt commands, lockstep graph (STGP + PiCOL, separate '
-              f'processes, DDS): p50 {g["p50_ms"]:.1f} ms, p99 {g["p99_ms"]:.1f} ms, max '
-              f'{g["max_ms"]:.1f} ms over {g["steps"]:.0f} steps (goal p99 <= 20 ms)')
+    for model, label in (('flatbush_stgp', 'STGP'), ('', 'persistence')):
+        if a.skip_graph:
+            break
+        g = graph_latency(a.graph_minutes, model)
+        res[f'graph_latency_{label}'] = g
+        print(f'observation -> all 6 SetTilt commands, lockstep graph ({label} predictor + 6 '
+              f'PiCOL controllers, separate processes, DDS): p50 {g["p50_ms"]:.1f} ms, p95 '
+              f'{g["p95_ms"]:.1f} ms, p99 '
+              f'{g["p99_ms"]:.1f} ms, max {g["max_ms"]:.1f} ms over {g["steps"]:.0f} steps '
+              '(goal p99 <= 20 ms)')
     out = ROOT / 'runs' / 'bench-controller.json'
     out.parent.mkdir(exist_ok=True)
     out.write_text(json.dumps(res, indent=1))

@@ -101,6 +101,7 @@ class Controller(Node):
         self.peer_actions = {}  # step -> {camera: orientation}
         self.last_known = {}  # camera -> (step, orientation) of its latest action heard
         self.waiting = None  # (step to decide, fused LinkState, deadline)
+        self.latest = None  # trigger=timer: the latest good fused state
         self.tilt = self.create_client(SetTilt, ros_io.SRV_SET_TILT)
         self.queued = None
         self.create_timer(0.02, self.flush, clock=ros_io.wall_clock())  # also under sim time
@@ -162,6 +163,8 @@ class Controller(Node):
         if g('trigger') == 'timer':
             period = g('step_s') or self.net.step_s
             self.create_timer(period, self.on_timer)
+            self.create_subscription(LinkState, ros_io.TOPIC_FUSED_STATE, self.on_fused_timer,
+                                     ros_io.QOS_STEP)
             how = f'every {period} s'
         else:
             self.create_subscription(LinkState, ros_io.TOPIC_FUSED_STATE, self.on_fused,
@@ -202,18 +205,29 @@ class Controller(Node):
         self.try_decide()
 
     def on_timer(self):
-        self.decide(self.step, None)
+        """trigger=timer: decide on the clock with the latest fused state not yet learnt from
+        (none: the policy decides without an update)."""
+        msg, self.latest = self.latest, None
+        self.decide(self.step, self.feedback(msg) if msg is not None else None)
         self.step += 1
+
+    def on_fused_timer(self, msg: LinkState):
+        if self._usable(msg):
+            self.latest = msg
+
+    def _usable(self, msg: LinkState) -> bool:
+        why = check_state(msg, self.index)
+        if why:
+            self._refuse('fused state', f' of step {msg.step}: {why}; keeping the last good '
+                                        'policy')
+        return not why
 
     def on_fused(self, msg: LinkState):
         if msg.step + 1 < self.step or (self.waiting and self.waiting[0] >= msg.step + 1):
             return  # an old or repeated state
         if self.waiting is not None:  # a newer state arrived: decide the pending step now
             self.try_decide(force=True)
-        why = check_state(msg, self.index)
-        if why:
-            self._refuse('fused state', f' of step {msg.step}: {why}; keeping the last good '
-                                        'policy')
+        if not self._usable(msg):
             self.waiting = (msg.step + 1, None, 0.0)
         else:
             self.waiting = (msg.step + 1, msg, time.monotonic()
@@ -241,18 +255,24 @@ class Controller(Node):
                                    f'{missing} within peer_timeout_s; taking their last known '
                                    f'orientation ({self.peer_timeouts} so far)')
         self.waiting = None
+        fb = self.feedback(msg)
+        self.peer_actions = {s: a for s, a in self.peer_actions.items() if s > t}
+        self.decide(step, fb)
+
+    def feedback(self, msg: LinkState) -> Feedback:
+        """What the policy learns from a (checked) fused state and the peers' actions of its
+        step (a peer not heard for that step: its last known orientation)."""
+        t = msg.step
         known = {c: 0 for c in self.peers}  # step 0: every camera at its initial orientation
         if t >= 1:
             known.update({c: self.last_known[c][1] for c in self.peers if c in self.last_known})
-            known.update(acts)
+            known.update(self.peer_actions.get(t, {}))
         order = [self.index[lid] for lid in msg.link_ids]
         vol = np.empty(len(order))
         tt = np.empty(len(order))
         vol[order] = msg.volumes
         tt[order] = msg.travel_times
-        fb = Feedback(t, vol, tt, coverage(self.net, known, exclude=self.camera_id))
-        self.peer_actions = {s: a for s, a in self.peer_actions.items() if s > t}
-        self.decide(step, fb)
+        return Feedback(t, vol, tt, coverage(self.net, known, exclude=self.camera_id))
 
     def decide(self, step: int, fb):
         self.step = step

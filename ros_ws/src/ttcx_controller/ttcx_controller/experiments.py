@@ -336,8 +336,9 @@ def _plot_network(per, hours, path: Path):
     ax[1].set_ylabel('FusionMAPE %')
     ax[2].set_ylabel('network volume veh/h')
     ax[2].set_xlabel('hour of day')
-    ax[0].legend(ncol=4, fontsize=8)
-    fig.suptitle('Network level: hourly ObsMAPE and FusionMAPE (mean ± std over seeds)')
+    ax[0].legend(ncol=len(names), fontsize=7, loc='lower center', bbox_to_anchor=(0.5, 1.0))
+    fig.suptitle('Network level: hourly ObsMAPE and FusionMAPE (mean ± std over seeds)',
+                 y=0.995)
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)
@@ -458,6 +459,7 @@ def route_metrics(net, traces: Dict[str, Dict], base: EpisodeSpec, departures) -
                      'correct_after': float(np.mean([x['correct'] for x in after]))
                      if after else math.nan,
                      'eta_err': float(np.nanmean([x['eta_err'] for x in legs])),
+                     'arrived': float(np.mean([t.done for t in trips])),
                      'travel_s': float(np.mean([t.arrived_s - t.start_s for t in trips
                                                 if t.done])) if any(t.done for t in trips)
                      else math.nan}
@@ -499,14 +501,15 @@ def report_route(net, results, out: Path, base: EpisodeSpec, departures) -> str:
              + (f'; full closure of {clos.link_id} at minute {clos.start_s / 60:.0f}'
                 if clos else ''), '',
              '| method | correct route at nodes after the closure | ETA error vs true-time '
-             'plan | trip time s | re-plan lag, steps after the closure is seen |',
-             '|---|---|---|---|---|']
+             'plan | trips that arrived in the window | their trip time s | re-plan lag, steps '
+             'after the closure is seen |', '|---|---|---|---|---|---|']
     for n in names:
         lag = [per[s][n].get('replan_lag') for s in per]
         lag_txt = ('not on the route before the closure' if all(x is None for x in lag)
                    else fmt(*ms([x for x in lag if x is not None]), 1, 1))
         lines.append(f'| {n} | {fmt(*ms([per[s][n]["correct_after"] for s in per]), 100)} % | '
                      f'{fmt(*ms([per[s][n]["eta_err"] for s in per]), 100, 2)} % | '
+                     f'{fmt(*ms([per[s][n]["arrived"] for s in per]), 100)} % | '
                      f'{fmt(*ms([per[s][n]["travel_s"] for s in per]), 1, 1)} | {lag_txt} |')
     seed0 = next(iter(per))
     lines += ['', f'## Re-planning at each node (seed {seed0})', '']

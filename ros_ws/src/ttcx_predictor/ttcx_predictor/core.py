@@ -48,14 +48,17 @@ class PredictorCore:
         self.blind_after = int(blind_after)
         self.n = len(net.links)
         self.forecast = np.full(self.n, np.nan)
+        self.due = False
         self.speed_fusion = SpeedFusion([lk.length_m for lk in net.links],
                                         [lk.speed_limit for lk in net.links])
 
     def blind(self, step: int) -> bool:
         return 0 <= self.blind_after <= step
 
-    def step(self, step: int, heard: Mapping[str, Observation], minute: float) -> FusedStep:
-        """:param minute: minute of the day at the end of the step."""
+    def step(self, step: int, heard: Mapping[str, Observation], minute: float,
+             defer_forecast: bool = False) -> FusedStep:
+        """:param minute: minute of the day at the end of the step; ``defer_forecast``: leave the
+        forecast to ``run_forecast()``."""
         predicted = self.forecast.copy()
         if self.blind(step):
             values = np.nan_to_num(predicted, nan=0.0)
@@ -72,7 +75,18 @@ class PredictorCore:
         speeds, travel_times = self.speed_fusion.update(heard)
         out = FusedStep(step, fused, status, mask, speeds, travel_times, predicted,
                         hist < self.horizon, hist)
-        if step % self.every == 0:
-            out.forecast = self.model.forecast(self.horizon)
-            self.forecast = out.forecast[0]
+        self.due = step % self.every == 0
+        if not defer_forecast:
+            out.forecast = self.run_forecast()
         return out
+
+    def run_forecast(self) -> Optional[np.ndarray]:
+        """The K-step forecast when the last step was a forecast step (else None); the node
+        calls it after publishing the fused state, so the forecast is off the decision path
+        (the next fusion uses it either way)."""
+        if not self.due:
+            return None
+        self.due = False
+        fc = self.model.forecast(self.horizon)
+        self.forecast = fc[0]
+        return fc

@@ -131,7 +131,7 @@ class Predictor(Node):
         if end_s is None:  # nothing heard for this step: the clock
             end_s = self.get_clock().now().nanoseconds / 1e9
         self.stamps = {k: v for k, v in self.stamps.items() if k > step}
-        out = self.core.step(step, heard, (end_s % 86400.0) / 60.0)
+        out = self.core.step(step, heard, (end_s % 86400.0) / 60.0, defer_forecast=True)
         index = self.net.link_index()
         self.unconfirmed += sum(1 for lid in commanded
                                 if lid in index and not out.observed[index[lid]])
@@ -141,7 +141,8 @@ class Predictor(Node):
                           volumes=out.volumes.tolist(), speeds=out.speeds.tolist(),
                           travel_times=out.travel_times.tolist(), statuses=out.status.tolist())
         state.header.stamp = stamp
-        self.pub_state.publish(state)
+        self.pub_state.publish(state)  # the controllers decide while the forecast runs
+        out.forecast = self.core.run_forecast()
         if out.forecast is not None:
             step_min = getattr(self.model, 'step_min', self.net.step_s * self.every / 60.0)
             msg = LinkForecast(step=step, forecast_step_s=float(60.0 * step_min),

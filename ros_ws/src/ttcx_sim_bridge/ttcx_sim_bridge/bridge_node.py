@@ -267,9 +267,10 @@ class Bridge(Node):
     def _latency_text(self) -> str:
         if not self.latency_ms:
             return ''
-        p50, p99 = np.percentile(self.latency_ms, [50, 99])
-        return (f'; observation-to-all-tilt latency p50 {p50:.1f} ms, p99 {p99:.1f} ms, max '
-                f'{max(self.latency_ms):.1f} ms over {len(self.latency_ms)} steps')
+        p50, p95, p99 = np.percentile(self.latency_ms, [50, 95, 99])
+        return (f'; observation-to-all-tilt latency p50 {p50:.1f} ms, p95 {p95:.1f} ms, p99 '
+                f'{p99:.1f} ms, max {max(self.latency_ms):.1f} ms over {len(self.latency_ms)} '
+                'steps')
 
     def _publish_camera_state(self, cid: str, stamp):
         cam = self.cameras.cams[cid]
