@@ -566,7 +566,7 @@ def _plot_route(net, per, names, departures, clos, path: Path):
                 (x0, y0), (x1, y1) = pos[lk.from_node], pos[lk.to_node]
                 ax.annotate('', (x1, y1), (x0, y0), zorder=3,
                             arrowprops=dict(arrowstyle='->', color=(0.4, 0.1, 0.6, shade),
-                                            lw=1.5 + i * 0.4))
+                                            lw=min(1.5 + i * 0.4, 4.0)))
         for nid, (x, y) in pos.items():
             ax.text(x, y, nid, ha='center', va='center', fontsize=8, zorder=4,
                     bbox=dict(boxstyle='circle', fc='white', ec='0.5'))
