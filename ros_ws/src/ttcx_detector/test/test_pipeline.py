@@ -1,0 +1,59 @@
+"""The vision path against rendered truth: MOG2 + ByteTrack + line counting per link direction,
+speeds from the preset's homography, slewing, and bad calibrations."""
+
+import numpy as np
+import pytest
+
+from ttcx_detector.pipeline import (CalibrationError, check_homography, count_clip,
+                                    CountingCore, preset_from_dict)
+from ttcx_detector.render import Band, perspective_view, Renderer, RenderOptions, SyntheticRoad
+
+
+@pytest.fixture(scope='module')
+def view():
+    return perspective_view(640, 360, 60.0, [Band('2-1', 0.0, 2, -1), Band('1-2', 7.0, 2, 1)])
+
+
+def test_counts_and_speeds_per_link_direction_match_the_truth(view):
+    counted, truth, speed, true_speed = count_clip(view, {'2-1': 400, '1-2': 700}, 90.0, seed=3)
+    assert truth['2-1'] > 3 and truth['1-2'] > 8
+    assert counted == truth
+    for lid in truth:
+        assert speed[lid] == pytest.approx(true_speed[lid], rel=0.05)
+
+
+def test_dense_noisy_dusk_traffic_is_counted_within_ten_per_cent(view):
+    opts = RenderOptions(noise_sd=6.0, gain=0.7, seed=4)
+    counted, truth, _, _ = count_clip(view, {'2-1': 1500, '1-2': 1500}, 90.0, seed=4,
+                                      render_options=opts)
+    for lid in truth:
+        assert abs(counted[lid] - truth[lid]) <= max(2, 0.1 * truth[lid]), (counted, truth)
+
+
+def test_nothing_is_counted_while_the_camera_slews_and_a_preset_change_relearns(view):
+    core = CountingCore(view)
+    road = SyntheticRoad(view, {'2-1': 1800, '1-2': 1800}, seed=5)
+    r = Renderer(view)
+    for k in range(300):
+        core.process(r.draw(road.step(0.1)), k * 0.1, 0.1, slewing=True)
+    out = core.close_interval()
+    assert all(x.count == 0 and x.volume == 0.0 for x in out)
+    assert core.detector.frames == 0  # the background is re-learnt once the camera stops
+    other = perspective_view(640, 360, 40.0, [Band('3-1', 0.0, 1, 1)])
+    core.set_preset(other)
+    assert [x.link_id for x in core.close_interval()] == ['3-1']
+
+
+def test_bad_calibrations_and_presets_are_refused_with_the_reason():
+    with pytest.raises(CalibrationError, match='not invertible'):
+        check_homography(np.ones((3, 3)))
+    with pytest.raises(CalibrationError, match='finite 3x3'):
+        check_homography([[1, 0], [0, 1]])
+    with pytest.raises(ValueError, match="preset: bad or missing key .*'bands'"):
+        preset_from_dict({'width': 640, 'height': 360, 'length_m': 50})
+    with pytest.raises(ValueError, match='direction'):
+        preset_from_dict({'width': 640, 'height': 360, 'length_m': 50,
+                          'bands': [{'link': '1-2', 'y0_m': 0, 'direction': 2}]})
+    v = preset_from_dict({'width': 640, 'height': 360, 'length_m': 50,
+                          'bands': [{'link': '1-2', 'y0_m': 0, 'lanes': 2}]})
+    assert v.bands[0].lanes == 2

@@ -1,0 +1,208 @@
+"""Video -> vehicles -> per-link counts and speeds (pure Python + OpenCV, no rclpy).
+
+- Detection: ``Mog2Detector`` (OpenCV MOG2 background subtraction, morphology, connected
+  components; no weights needed) — it re-learns its background after a slew (``reset``).
+- Tracking: ByteTrack from Roboflow's maintained ``trackers`` package on ``supervision``
+  detections.
+- Counting: one line per link direction of the preset, across its lanes at the middle of the
+  view; a track counts once when its bottom-centre crosses the line in the link's direction
+  (a track id is never counted twice on a line); nothing is counted while the camera slews.
+- Speed: the ground-plane position of each track (the inverse of the preset's homography)
+  over its last frames; a link's speed is the mean over the tracks counted in the interval.
+
+Presets come from YAML (``preset_from_dict``); a calibration whose homography is not
+invertible, or a band that is malformed, is refused with the reason.
+"""
+
+from collections import Counter, defaultdict, deque
+from dataclasses import dataclass
+from typing import Dict, List, Mapping, Optional, Tuple
+
+import cv2
+import numpy as np
+
+from .render import Band, perspective_view, View
+
+
+class CalibrationError(ValueError):
+    pass
+
+
+def check_homography(h) -> np.ndarray:
+    h = np.asarray(h, dtype=np.float64)
+    if h.shape != (3, 3) or not np.all(np.isfinite(h)):
+        raise CalibrationError('homography must be a finite 3x3 matrix')
+    if abs(np.linalg.det(h)) < 1e-12 or np.linalg.cond(h) > 1e12:
+        raise CalibrationError('homography is not invertible')
+    return h
+
+
+def preset_from_dict(d: Mapping, where: str = 'preset') -> View:
+    """A preset's view: ``{width, height, length_m, tilt | homography, bands: [{link, y0_m,
+    lanes, direction}]}``; raises ValueError / CalibrationError naming the key."""
+    try:
+        bands = tuple(Band(str(b['link']), float(b['y0_m']), int(b.get('lanes', 1)),
+                           int(b.get('direction', 1))) for b in d['bands'])
+        width, height, length = int(d['width']), int(d['height']), float(d['length_m'])
+    except (KeyError, TypeError, ValueError) as e:
+        raise ValueError(f'{where}: bad or missing key ({e})') from None
+    if not bands or any(b.direction not in (-1, 1) or b.lanes < 1 for b in bands):
+        raise ValueError(f'{where}: bands need lanes >= 1 and direction +1 or -1')
+    if 'homography' in d:
+        return View(width, height, length, bands, check_homography(d['homography']))
+    view = perspective_view(width, height, length, bands, float(d.get('tilt', 0.25)))
+    check_homography(view.homography)
+    return view
+
+
+class Mog2Detector:
+    """Moving blobs as boxes (x0, y0, x1, y1)."""
+
+    name = 'mog2'
+
+    def __init__(self, min_area: int = 60, history: int = 200, var_threshold: float = 25.0,
+                 learn_frames: int = 10):
+        self.min_area = min_area
+        self.history, self.var_threshold = history, var_threshold
+        self.learn_frames = learn_frames
+        self.kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
+        self.reset()
+
+    def reset(self):
+        """Forget the background (after a slew the scene is another one)."""
+        self.bg = cv2.createBackgroundSubtractorMOG2(self.history, self.var_threshold,
+                                                     detectShadows=False)
+        self.frames = 0
+
+    def detect(self, frame: np.ndarray) -> np.ndarray:
+        gray = frame if frame.ndim == 2 else cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY)
+        mask = self.bg.apply(gray, learningRate=-1 if self.frames > self.learn_frames else 0.5)
+        self.frames += 1
+        if self.frames <= self.learn_frames:
+            return np.zeros((0, 4))
+        mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, self.kernel)
+        mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, self.kernel, iterations=2)
+        n, _, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+        boxes = [(x, y, x + w, y + h) for x, y, w, h, a in stats[1:] if a >= self.min_area]
+        return np.array(boxes, dtype=np.float64).reshape(-1, 4)
+
+
+@dataclass
+class LinkInterval:
+    link_id: str
+    count: int
+    volume: float  # veh/h over the observed seconds
+    speed: float  # m/s, NaN when no vehicle was counted
+
+
+class CountingCore:
+    """Detection + tracking + per-link line counting + speeds for one camera and preset."""
+
+    def __init__(self, view: View, detector=None, frame_rate: float = 10.0,
+                 history_frames: int = 5):
+        import supervision as sv
+        from trackers import ByteTrackTracker
+        self.sv = sv
+        self.view = view
+        self.detector = detector or Mog2Detector()
+        self.inv = np.linalg.inv(check_homography(view.homography))
+        self.tracker_cls = ByteTrackTracker
+        self.frame_rate = frame_rate
+        self.history = history_frames
+        self.refused = Counter()
+        self.set_preset(view)
+
+    def set_preset(self, view: View):
+        """A new orientation: new lines, a new background, new tracks."""
+        self.view = view
+        self.inv = np.linalg.inv(check_homography(view.homography))
+        self.tracker = self.tracker_cls(frame_rate=self.frame_rate, minimum_consecutive_frames=2,
+                                        lost_track_buffer=int(self.frame_rate))
+        self.detector.reset()
+        self.tracks: Dict[int, deque] = defaultdict(lambda: deque(maxlen=self.history))
+        self.counted: Dict[str, set] = {b.link_id: set() for b in view.bands}
+        self.begin_interval()
+
+    def begin_interval(self):
+        self.counts = {b.link_id: 0 for b in self.view.bands}
+        self.speed_sum = {b.link_id: 0.0 for b in self.view.bands}
+        self.speed_n = {b.link_id: 0 for b in self.view.bands}
+        self.observed_s = 0.0
+
+    def ground(self, px: np.ndarray) -> np.ndarray:
+        p = cv2.perspectiveTransform(np.asarray(px, np.float64).reshape(-1, 1, 2), self.inv)
+        return p.reshape(-1, 2)
+
+    def _band(self, y_m: float) -> Optional[Band]:
+        for b in self.view.bands:
+            if b.y0_m <= y_m < b.y0_m + b.lanes * b.lane_w_m:
+                return b
+        return None
+
+    def process(self, frame: np.ndarray, t: float, dt: float, slewing: bool = False):
+        """One frame at time ``t`` covering ``dt`` seconds."""
+        if slewing:
+            self.detector.reset()
+            return
+        self.observed_s += dt
+        boxes = self.detector.detect(frame)
+        det = self.sv.Detections(xyxy=boxes.astype(np.float32),
+                                 confidence=np.ones(len(boxes), np.float32))
+        tracked = self.tracker.update(det, timestamp=t)
+        if len(tracked) == 0:
+            return
+        xyxy = tracked.xyxy
+        ids = tracked.tracker_id
+        # the box's bottom centre lies on the road at the vehicle's near side; its ground y is
+        # in the band of the lane the vehicle drives in (give or take half a vehicle width)
+        anchors = np.stack([(xyxy[:, 0] + xyxy[:, 2]) / 2, xyxy[:, 3]], axis=1)
+        ground = self.ground(anchors)
+        mid = self.view.length_m / 2
+        for tid, (x_m, y_m) in zip(ids, ground):
+            if tid < 0:
+                continue
+            hist = self.tracks[int(tid)]
+            hist.append((t, float(x_m), float(y_m)))
+            if len(hist) < 2:
+                continue
+            band = self._band(float(np.median([h[2] for h in hist])) - 0.9)
+            if band is None or int(tid) in self.counted[band.link_id]:
+                continue
+            (t0, x0, _), (t1, x1, _) = hist[0], hist[-1]
+            prev_x = hist[-2][1]
+            if (prev_x - mid) * (x_m - mid) <= 0 and np.sign(x_m - prev_x) == band.direction:
+                self.counted[band.link_id].add(int(tid))
+                self.counts[band.link_id] += 1
+                if t1 > t0:
+                    self.speed_sum[band.link_id] += abs(x1 - x0) / (t1 - t0)
+                    self.speed_n[band.link_id] += 1
+
+    def close_interval(self) -> List[LinkInterval]:
+        out = []
+        for b in self.view.bands:
+            c = self.counts[b.link_id]
+            n = self.speed_n[b.link_id]
+            out.append(LinkInterval(b.link_id, c,
+                                    c * 3600.0 / self.observed_s if self.observed_s else 0.0,
+                                    self.speed_sum[b.link_id] / n if n else float('nan')))
+        self.begin_interval()
+        return out
+
+
+def count_clip(view: View, rates: Mapping[str, float], seconds: float, fps: float = 10.0,
+               seed: int = 0, render_options=None) -> Tuple[Dict[str, int], Dict[str, int],
+                                                           Dict[str, float], Dict[str, float]]:
+    """Render a synthetic clip, count it; :return: (counted, truth, speed, true mean speed)."""
+    from .render import Renderer, RenderOptions, SyntheticRoad
+    road = SyntheticRoad(view, dict(rates), seed=seed)
+    renderer = Renderer(view, render_options or RenderOptions(seed=seed))
+    core = CountingCore(view, frame_rate=fps)
+    dt = 1.0 / fps
+    for k in range(int(seconds * fps)):
+        core.process(renderer.draw(road.step(dt)), k * dt, dt)
+    res = core.close_interval()
+    counted = {r.link_id: r.count for r in res}
+    speed = {r.link_id: r.speed for r in res}
+    true_speed = {lid: float(np.mean(s)) if s else float('nan')
+                  for lid, s in road.mid_speeds.items()}
+    return counted, dict(road.crossed), speed, true_speed
