@@ -19,13 +19,57 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 
 
+def twin_counts(minutes: float, fps: float):
+    """Frames rendered from the Flatbush twin at the morning peak for two camera presets,
+    counted, against the twin's own crossings."""
+    from ttcx_detector.pipeline import CountingCore
+    from ttcx_sim_bridge.sumo_import import load_scenario
+    from ttcx_sim_bridge.sumo_sim import SimConfig, SumoSim
+    from ttcx_sim_bridge.twin_camera import TwinCameraView
+    net, _, net_file = load_scenario('flatbush', 60.0)
+    sim = SumoSim(net, SimConfig(seed=1, begin_s=8 * 3600.0, end_s=8 * 3600.0 + 60 * minutes),
+                  net_file=net_file)
+    sim.start()
+    try:
+        cams = [TwinCameraView(sim, '1', 0), TwinCameraView(sim, '2', 1),
+                TwinCameraView(sim, '4', 2)]
+        cores = [CountingCore(c.view, frame_rate=fps) for c in cams]
+        n = int(round(fps))
+
+        def on_substep(t):
+            for c, core in zip(cams, cores):
+                c.sample(t)
+                for k, f in enumerate(c.frames(n, 1.0 / fps)):
+                    core.process(f, t + k / fps, 1.0 / fps)
+        while not sim.finished:
+            sim.advance(on_substep=on_substep)
+    finally:
+        sim.close()
+    rows = {}
+    for c, core in zip(cams, cores):
+        for r in core.close_interval():
+            truth = c.crossed[r.link_id]
+            rows[r.link_id] = {'counted': r.count, 'truth': truth,
+                               'error': abs(r.count - truth) / truth if truth else None,
+                               'speed': r.speed}
+            print(f'twin 8:00 +{minutes:.0f} min, link {r.link_id}: counted {r.count}, truth '
+                  f'{truth}, mean speed {r.speed:.1f} m/s')
+    errs = [v['error'] for v in rows.values() if v['error'] is not None]
+    print(f'twin: count error mean {100 * np.mean(errs):.1f} %, max {100 * np.max(errs):.1f} %'
+          f' over {len(errs)} links')
+    return rows
+
+
 def main(argv=None) -> int:
     from ttcx_detector.pipeline import CountingCore
-    from ttcx_detector.render import Band, perspective_view, Renderer, RenderOptions, SyntheticRoad
+    from ttcx_sim_bridge.render import (Band, perspective_view, Renderer, RenderOptions,
+                                        SyntheticRoad)
     ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     ap.add_argument('--seconds', type=float, default=300.0)
     ap.add_argument('--seeds', type=int, default=3)
     ap.add_argument('--fps', type=float, default=10.0)
+    ap.add_argument('--twin-minutes', type=float, default=10.0,
+                    help='also count frames rendered from the SUMO twin (8:00, seed 1)')
     a = ap.parse_args(argv)
     cv2.setNumThreads(1)
     view = perspective_view(640, 360, 60.0, [Band('2-1', 0.0, 2, -1), Band('1-2', 7.0, 2, 1)])
@@ -61,6 +105,8 @@ def main(argv=None) -> int:
               f' count error mean {100 * d["count_error_mean"]:.1f} %, max '
               f'{100 * d["count_error_max"]:.1f} %; over-count {100 * d["overcount_mean"]:.1f} %;'
               f' speed error {100 * d["speed_error_mean"]:.1f} %')
+    if a.twin_minutes > 0:
+        res['twin'] = twin_counts(a.twin_minutes, a.fps)
     per_frame = float(np.median(timings))
     res['fps_one_core'] = 1.0 / per_frame
     print(f'mog2 path (detect + ByteTrack + count + speed), 640x360, 1 OpenCV thread: '

@@ -6,7 +6,8 @@ import pytest
 
 from ttcx_detector.pipeline import (CalibrationError, check_homography, count_clip,
                                     CountingCore, preset_from_dict)
-from ttcx_detector.render import Band, perspective_view, Renderer, RenderOptions, SyntheticRoad
+from ttcx_sim_bridge.render import (Band, perspective_view, Renderer, RenderOptions,
+                                    SyntheticRoad)
 
 
 @pytest.fixture(scope='module')

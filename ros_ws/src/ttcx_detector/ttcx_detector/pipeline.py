@@ -21,7 +21,7 @@ from typing import Dict, List, Mapping, Optional, Tuple
 import cv2
 import numpy as np
 
-from .render import Band, perspective_view, View
+from ttcx_sim_bridge.render import Band, perspective_view, View
 
 
 class CalibrationError(ValueError):
@@ -193,7 +193,7 @@ def count_clip(view: View, rates: Mapping[str, float], seconds: float, fps: floa
                seed: int = 0, render_options=None) -> Tuple[Dict[str, int], Dict[str, int],
                                                            Dict[str, float], Dict[str, float]]:
     """Render a synthetic clip, count it; :return: (counted, truth, speed, true mean speed)."""
-    from .render import Renderer, RenderOptions, SyntheticRoad
+    from ttcx_sim_bridge.render import Renderer, RenderOptions, SyntheticRoad
     road = SyntheticRoad(view, dict(rates), seed=seed)
     renderer = Renderer(view, render_options or RenderOptions(seed=seed))
     core = CountingCore(view, frame_rate=fps)

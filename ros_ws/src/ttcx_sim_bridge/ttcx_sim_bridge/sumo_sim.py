@@ -191,7 +191,9 @@ class SumoSim:
         return self.time_s >= self.config.end_s - 1e-9
 
     # -- one control step ---------------------------------------------------------------------
-    def advance(self) -> StepMeasurement:
+    def advance(self, on_substep=None) -> StepMeasurement:
+        """One control step; ``on_substep(sim_time_s)`` is called after every SUMO step (the
+        rendered cameras sample vehicle positions there)."""
         if not self.started:
             raise SimError('advance() before start()')
         c = self.config
@@ -209,6 +211,8 @@ class SumoSim:
                 raise SimError(f'SUMO failed at t={self.time_s:.0f} s: {e}') from e
             if self._pending:
                 self._apply_pending()
+            if on_substep is not None:
+                on_substep(self.time_s)
             teleports += sim.getStartingTeleportNumber()
             self.total_arrived += sim.getArrivedNumber()
             self.total_loaded += sim.getLoadedNumber()

@@ -1,0 +1,80 @@
+"""Rendered frames of what a simulated PTC sees in the SUMO twin, with the exact truth alongside
+(pure Python; libsumo through the running ``SumoSim``).
+
+For the camera's current orientation every covered link becomes a band of its lanes on a
+``visible_m`` stretch next to the camera's junction (the end of an inbound link, the start of an
+outbound one). Once per SUMO step (``sample``, from ``SumoSim.advance(on_substep=...)``) the
+vehicles on those stretches are read (lane position, lane, speed, length); ``frames`` renders
+``fps`` frames per SUMO second by moving each vehicle on at its speed. The truth is the number of
+vehicles crossing the middle of the stretch, per link and direction: what the detector's
+counting line should see.
+"""
+
+from typing import Dict, List, Tuple
+
+import numpy as np
+
+from .render import Band, perspective_view, Renderer, RenderOptions, Vehicle
+
+
+class TwinCameraView:
+
+    def __init__(self, sim, camera_id: str, orientation: int, visible_m: float = 60.0,
+                 width: int = 640, height: int = 360, options: RenderOptions = None):
+        net = sim.net
+        cam = net.camera(camera_id)
+        links = {lk.id: lk for lk in net.links}
+        self.sim = sim
+        self.visible_m = float(visible_m)
+        self.items = []  # (link id, SUMO edge, lane length, inbound)
+        bands, y = [], 0.0
+        index = net.link_index()
+        for lid in cam.orientations[orientation].link_ids:
+            lk = links[lid]
+            inbound = lk.to_node == cam.node_id
+            edge = sim.edges[index[lid]]
+            length = float(sim.sumo.lane.getLength(f'{edge}_0'))
+            self.items.append((lid, edge, length, inbound))
+            bands.append(Band(lid, y, lk.lanes, 1 if inbound else -1))
+            y += lk.lanes * 3.5
+        self.view = perspective_view(width, height, self.visible_m, bands)
+        self.renderer = Renderer(self.view, options or RenderOptions())
+        self.ids: Dict[str, int] = {}
+        self.prev_x: Dict[str, float] = {}
+        self.crossed = {lid: 0 for lid, *_ in self.items}
+        self.current: List[Tuple[Vehicle, float]] = []
+
+    def _x(self, pos: float, length: float, inbound: bool) -> float:
+        return pos - (length - self.visible_m) if inbound else self.visible_m - pos
+
+    def sample(self, _time_s: float = 0.0) -> None:
+        v = self.sim.sumo.vehicle
+        mid = self.visible_m / 2
+        out = []
+        seen = {}
+        for lid, edge, length, inbound in self.items:
+            lanes = self.view.bands[[b.link_id for b in self.view.bands].index(lid)].lanes
+            direction = 1 if inbound else -1
+            for vid in self.sim.sumo.edge.getLastStepVehicleIDs(edge):
+                x = self._x(float(v.getLanePosition(vid)), length, inbound)
+                seen[vid] = x
+                before = self.prev_x.get(vid)
+                if before is not None and (before - mid) * (x - mid) <= 0 and \
+                        np.sign(x - before) == direction:
+                    self.crossed[lid] += 1
+                if -6.0 <= x <= self.visible_m + 6.0:
+                    num = self.ids.setdefault(vid, len(self.ids) + 1)
+                    veh = Vehicle(num, lid, x, min(int(v.getLaneIndex(vid)), lanes - 1),
+                                  length_m=float(v.getLength(vid)),
+                                  shade=150 + (num * 37) % 100)
+                    out.append((veh, direction * float(v.getSpeed(vid))))
+        self.prev_x = seen
+        self.current = out
+
+    def frames(self, n: int, dt: float):
+        """``n`` frames ``dt`` apart from the last sample (vehicles moved on at their speed)."""
+        for k in range(n):
+            vs = [Vehicle(veh.vid, veh.link_id, veh.x_m + speed * k * dt, veh.lane,
+                          veh.length_m, veh.width_m, veh.shade)
+                  for veh, speed in self.current]
+            yield self.renderer.draw(vs)
