@@ -3,3 +3,8 @@
     source: ""              # video file or stream URL; "" subscribes to image_topic
     image_topic: image_raw  # sensor_msgs/Image topic when source is ""
     fps: 30.0               # frames read per second from a file/stream [Hz]
+    video_fps: 0.0          # the video's own time base [Hz]; 0.0 = the file's frame rate
+    presets_file: ""        # YAML presets (orientation -> view, link bands, calibration); "" =
+                            #   frame checks and diagnostics only, no counting
+    orientation: 0          # orientation counted until a CameraState says otherwise
+    interval_s: 60.0        # one CameraObservation per interval of video time [s]

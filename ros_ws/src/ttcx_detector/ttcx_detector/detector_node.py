@@ -1,8 +1,15 @@
 """Detector node, one per camera: reads frames from a sensor_msgs/Image topic or a video
-file/stream, rejects unusable frames with a counter, and reports its source state on
-/diagnostics. Vehicle detection, tracking and per-link counting arrive with issue 6.
+file/stream, rejects unusable frames with a counter, reports its source state on /diagnostics,
+and, given a presets file, counts vehicles per link direction of the current orientation and
+publishes one CameraObservation (source VISION) per ``interval_s`` of video time.
+
+The orientation and slewing come from the camera's CameraState (/ttcx/camera_states); a new
+orientation switches to its preset (lines, calibration) and re-learns the background; nothing is
+counted while slewing. A video file ends with a last, partial observation. The pipeline is
+``ttcx_detector.pipeline`` (MOG2 + ByteTrack + line counting + homography speeds).
 """
 
+import os
 import sys
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -10,6 +17,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import Image
+from ttcx_msgs.msg import CameraObservation, CameraState
 from ttcx_sim_bridge import ros_io
 
 from .frames import FrameChecker, image_msg_to_array, VideoSource
@@ -19,13 +27,22 @@ class Detector(Node):
 
     def __init__(self):
         super().__init__('detector')
-        self.declare_parameter('camera_id', '', ParameterDescriptor(description='camera id'))
-        self.declare_parameter('source', '', ParameterDescriptor(
+        d = self.declare_parameter
+        d('camera_id', '', ParameterDescriptor(description='camera id'))
+        d('source', '', ParameterDescriptor(
             description='video file path or stream URL; empty subscribes to image_topic'))
-        self.declare_parameter('image_topic', 'image_raw', ParameterDescriptor(
+        d('image_topic', 'image_raw', ParameterDescriptor(
             description='sensor_msgs/Image topic when source is empty'))
-        self.declare_parameter('fps', 30.0, ParameterDescriptor(
+        d('fps', 30.0, ParameterDescriptor(
             description='frames read per second from a file/stream source [Hz]'))
+        d('video_fps', 0.0, ParameterDescriptor(
+            description="frame rate of the video's own time base; 0 = the file's [Hz]"))
+        d('presets_file', '', ParameterDescriptor(
+            description='YAML presets (orientation -> view, link bands, calibration); "" = '
+                        'frame checks and diagnostics only'))
+        d('orientation', 0, ParameterDescriptor(
+            description='orientation to count with until a CameraState says otherwise'))
+        d('interval_s', 60.0, ParameterDescriptor(description='observation interval [s]'))
         self.camera_id = self.get_parameter('camera_id').value
         if not self.camera_id:
             self.get_logger().fatal('parameter camera_id is required')
@@ -33,20 +50,58 @@ class Detector(Node):
         self.checker = FrameChecker()
         self.logged = set()
         self.source = None
+        self.counter = None
+        self.frames = 0
+        self.slewing = False
+        self.ended = False
+        self.published = 0
+        presets = self.get_parameter('presets_file').value
+        if presets:
+            from .pipeline import CalibrationError, IntervalCounter, presets_from_yaml
+            try:
+                self.counter = IntervalCounter(presets_from_yaml(presets),
+                                               self.get_parameter('interval_s').value,
+                                               self.get_parameter('orientation').value)
+            except (ValueError, CalibrationError) as e:
+                self.get_logger().fatal(f'presets_file: {e}')
+                raise SystemExit(2) from e
+            self.pub = self.create_publisher(CameraObservation, ros_io.TOPIC_OBSERVATIONS,
+                                             ros_io.QOS_STEP)
+            self.create_subscription(CameraState, ros_io.TOPIC_CAMERA_STATES, self.on_state,
+                                     ros_io.QOS_STEP)
         uri = self.get_parameter('source').value
         if uri:
             self.source = VideoSource(uri)
+            self.is_file = os.path.isfile(uri)
             self.create_timer(1.0 / self.get_parameter('fps').value, self.on_tick)
         else:
             self.create_subscription(Image, self.get_parameter('image_topic').value,
                                      self.on_image, qos_profile_sensor_data)
         self.diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.create_timer(1.0, self.on_diagnostics)
+        self.get_logger().info(f'camera {self.camera_id}: reading {uri or "image topic"}'
+                               + (f', counting with presets {presets}' if presets else ''))
 
     def on_tick(self):
+        if self.ended:
+            return
+        was = self.source.state
         frame = self.source.read()
-        if frame is not None:
-            self.on_frame(frame)
+        if frame is None:
+            if self.is_file and was == 'streaming' and self.frames:
+                self.end_of_video()
+            return
+        rate = self.get_parameter('video_fps').value or self.source.fps or \
+            self.get_parameter('fps').value
+        self.on_frame(frame, self.frames / rate, 1.0 / rate)
+
+    def end_of_video(self):
+        self.ended = True
+        self.source.close()
+        if self.counter is not None and self.counter.core is not None:
+            self.publish(*self.counter.close())
+        self.get_logger().info(f'camera {self.camera_id}: end of video after {self.frames} '
+                               f'frames; {self.published} observations published')
 
     def on_image(self, msg: Image):
         frame, cause = image_msg_to_array(msg.height, msg.width, msg.encoding, msg.step, msg.data)
@@ -54,12 +109,45 @@ class Detector(Node):
             self.checker.rejected[cause] += 1
             self._log_once(cause)
             return
-        self.on_frame(frame)
+        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        self.on_frame(frame, t, 1.0 / self.get_parameter('fps').value)
 
-    def on_frame(self, frame):
+    def on_state(self, msg: CameraState):
+        if msg.camera_id != self.camera_id or self.counter is None:
+            return
+        self.slewing = msg.state == CameraState.STATE_SLEWING
+        if not self.counter.set_orientation(msg.orientation):
+            self._log_once(f'no preset for orientation {msg.orientation}: not counting')
+
+    def on_frame(self, frame, t: float, dt: float):
         cause = self.checker.check(frame)
         if cause is not None:
             self._log_once(cause)
+            return
+        self.frames += 1
+        if self.counter is None:
+            return
+        if self.counter.core is not None and \
+                (frame.shape[1], frame.shape[0]) != (self.counter.core.view.width,
+                                                     self.counter.core.view.height):
+            self.checker.rejected['frame size differs from the preset'] += 1
+            self._log_once('frame size differs from the preset')
+            return
+        for done in self.counter.feed(frame, t, dt, self.slewing):
+            self.publish(*done)
+
+    def publish(self, index: int, orientation: int, observed_s: float, results):
+        msg = CameraObservation(camera_id=self.camera_id, source=CameraObservation.SOURCE_VISION,
+                                step=int(max(index, 0)), interval_s=float(observed_s),
+                                orientation=int(orientation), slewing=observed_s <= 0,
+                                link_ids=[r.link_id for r in results],
+                                volumes=[float(r.volume) for r in results],
+                                speeds=[float(r.speed) for r in results],
+                                counts=[int(r.count) for r in results])
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.header.frame_id = f'camera_{self.camera_id}'
+        self.pub.publish(msg)
+        self.published += 1
 
     def _log_once(self, cause):
         if cause not in self.logged:
@@ -68,10 +156,13 @@ class Detector(Node):
 
     def on_diagnostics(self):
         state = self.source.state if self.source else 'subscribed'
-        healthy = state in ('streaming', 'subscribed')
+        if self.ended:
+            state = 'ended'
+        healthy = state in ('streaming', 'subscribed', 'ended')
         level = DiagnosticStatus.OK if healthy else DiagnosticStatus.WARN
         values = [KeyValue(key='source_state', value=state),
-                  KeyValue(key='frames_accepted', value=str(self.checker.accepted))]
+                  KeyValue(key='frames_accepted', value=str(self.checker.accepted)),
+                  KeyValue(key='observations_published', value=str(self.published))]
         values += [KeyValue(key=f'rejected: {k}', value=str(v))
                    for k, v in sorted(self.checker.rejected.items())]
         if self.source:

@@ -70,6 +70,7 @@ class VideoSource:
         self.next_try = 0.0
         self.state = 'closed'
         self.reconnects = 0
+        self.fps = None  # the file's or stream's frame rate once open (None: unknown)
 
     def read(self) -> Optional[np.ndarray]:
         """:return: the next frame, or None while the source is down (never raises)."""
@@ -82,6 +83,8 @@ class VideoSource:
                 return None
             self.state = 'streaming'
             self.backoff = self.min_backoff
+            fps = self.cap.get(self.cv2.CAP_PROP_FPS)
+            self.fps = float(fps) if fps and fps > 0 else None
         ok, frame = self.cap.read()
         if not ok:
             self._down()

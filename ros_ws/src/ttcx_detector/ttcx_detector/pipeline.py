@@ -189,6 +189,82 @@ class CountingCore:
         return out
 
 
+def presets_from_yaml(path) -> Dict[int, View]:
+    """A camera's presets file::
+
+        presets:
+          0: {width: 640, height: 360, length_m: 60, tilt: 0.25,
+              bands: [{link: "2-1", y0_m: 0, lanes: 3, direction: 1}, ...]}
+          1: {...}
+
+    keyed by orientation index; raises ValueError / CalibrationError naming the preset."""
+    import yaml
+    from pathlib import Path
+    try:
+        data = yaml.safe_load(Path(path).read_text())
+    except (OSError, yaml.YAMLError) as e:
+        raise ValueError(f'{path}: {e}') from None
+    presets = (data or {}).get('presets') if isinstance(data, dict) else None
+    if not isinstance(presets, dict) or not presets:
+        raise ValueError(f'{path}: expected a presets: mapping of orientation index -> preset')
+    out = {}
+    for k, d in presets.items():
+        if not isinstance(k, int) or k < 0 or not isinstance(d, dict):
+            raise ValueError(f'{path}: presets.{k}: keys are orientation indices 0, 1, ...')
+        out[k] = preset_from_dict(d, f'{path}: presets.{k}')
+    return out
+
+
+class IntervalCounter:
+    """Frames in, one result per ``interval_s`` of video time out (``CountingCore`` per preset;
+    an orientation without a preset is not counted, and says so)."""
+
+    def __init__(self, presets: Mapping[int, View], interval_s: float = 60.0,
+                 orientation: int = 0, frame_rate: float = 10.0):
+        if interval_s <= 0:
+            raise ValueError('interval_s must be > 0')
+        self.presets = dict(presets)
+        self.interval_s = float(interval_s)
+        self.frame_rate = frame_rate
+        self.core = None
+        self.orientation = None
+        self.index = None  # interval being counted
+        self.set_orientation(orientation)
+
+    def set_orientation(self, k: int) -> bool:
+        """:return: False when the camera has no preset for orientation ``k``."""
+        if k == self.orientation:
+            return k in self.presets
+        self.orientation = k
+        if k not in self.presets:
+            self.core = None
+            return False
+        if self.core is None:
+            self.core = CountingCore(self.presets[k], frame_rate=self.frame_rate)
+        else:
+            self.core.set_preset(self.presets[k])
+        return True
+
+    def close(self):
+        """:return: (interval index, orientation, observed seconds, [LinkInterval])."""
+        observed = self.core.observed_s
+        return self.index, self.orientation, observed, self.core.close_interval()
+
+    def feed(self, frame: np.ndarray, t: float, dt: float, slewing: bool = False):
+        """:return: [(interval index, orientation, observed s, [LinkInterval])] the frame
+        closed."""
+        done = []
+        k = int(t // self.interval_s)
+        if self.index is None:
+            self.index = k
+        if k > self.index and self.core is not None:
+            done.append(self.close())
+        self.index = max(self.index, k)
+        if self.core is not None:
+            self.core.process(frame, t, dt, slewing)
+        return done
+
+
 def count_clip(view: View, rates: Mapping[str, float], seconds: float, fps: float = 10.0,
                seed: int = 0, render_options=None) -> Tuple[Dict[str, int], Dict[str, int],
                                                            Dict[str, float], Dict[str, float]]:
