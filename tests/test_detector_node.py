@@ -81,3 +81,47 @@ def test_a_bad_presets_file_stops_the_node_naming_the_problem(spawn, ros_env, tm
     proc, out = spawn(detector_cmd(f'presets_file:={bad}'), ros_env)
     assert proc.wait(timeout=30) == 2
     assert 'homography is not invertible' in out.text()
+
+
+def test_the_twin_renders_camera_1_and_its_detector_replaces_the_ideal_one(spawn, same_domain,
+                                                                          tmp_path):
+    """Lockstep graph: the bridge publishes camera 1's rendered frames (not its ideal
+    observation); detector_1 counts them and its observations feed the predictor each step."""
+    from ttcx_msgs.msg import LinkState
+    from conftest import ROOT
+    import sys
+    rclpy.init()
+    node = rclpy.create_node('ttcx_test_vision')
+    obs, truth = [], []
+    node.create_subscription(CameraObservation, ros_io.TOPIC_OBSERVATIONS, obs.append,
+                             ros_io.QOS_STEP)
+    node.create_subscription(LinkState, ros_io.TOPIC_GROUND_TRUTH, truth.append,
+                             ros_io.QOS_STEP)
+    try:
+        proc, out = spawn([sys.executable, str(ROOT / 'scripts/ttcx_launch.py'),
+                           str(ROOT / 'tests/graphs/vision.yaml'), '--set',
+                           'sumo_bridge.min_truth_subscribers=2', '--log-dir', str(tmp_path)],
+                          same_domain)
+        end = time.monotonic() + 150
+        while proc.poll() is None and time.monotonic() < end:
+            rclpy.spin_once(node, timeout_sec=0.05)
+        for _ in range(40):
+            rclpy.spin_once(node, timeout_sec=0.02)
+        assert proc.wait(timeout=30) == 0, out.text()
+        text = out.text()
+        assert 'lockstep timeouts 0' in text and "counting the twin's rendered frames" in text
+        cam1 = sorted((m for m in obs if m.camera_id == '1'), key=lambda m: m.step)
+        assert [m.step for m in cam1] == [0, 1, 2, 3]
+        assert all(m.source == CameraObservation.SOURCE_VISION for m in cam1)  # no ideal one
+        assert all(m.source == CameraObservation.SOURCE_IDEAL for m in obs if m.camera_id != '1')
+        # a loose check: the twin's truth counts link *entries*, the detector's line is in the
+        # middle of the 60 m next to node 1 (queues and travel time in between); the exact
+        # comparison with the rendered crossings is in ttcx_detector/test
+        for lid in ('1-2', '2-1'):
+            counted = sum(m.counts[list(m.link_ids).index(lid)] for m in cam1)
+            true = sum(s.volumes[list(s.link_ids).index(lid)] / 60.0 for s in truth)
+            assert counted > 0 and abs(counted - true) <= max(5, 0.35 * true), \
+                (lid, counted, true)
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()

@@ -17,7 +17,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import Image
-from ttcx_msgs.msg import CameraObservation, CameraState
+from ttcx_msgs.msg import CameraObservation, CameraState, NetworkDescription
 from ttcx_sim_bridge import ros_io
 
 from .frames import FrameChecker, image_msg_to_array, VideoSource
@@ -43,6 +43,13 @@ class Detector(Node):
         d('orientation', 0, ParameterDescriptor(
             description='orientation to count with until a CameraState says otherwise'))
         d('interval_s', 60.0, ParameterDescriptor(description='observation interval [s]'))
+        d('presets_from_twin', False, ParameterDescriptor(
+            description="count the SUMO twin's rendered frames: the presets are the twin's "
+                        'views of every orientation, built from /ttcx/network'))
+        d('render_width', 320, ParameterDescriptor(description='presets_from_twin: width [px]'))
+        d('render_height', 180, ParameterDescriptor(description='presets_from_twin: height'))
+        d('origin_min', 0.0, ParameterDescriptor(
+            description="start of interval 0, minute of day (the bridge's begin_min)"))
         self.camera_id = self.get_parameter('camera_id').value
         if not self.camera_id:
             self.get_logger().fatal('parameter camera_id is required')
@@ -56,19 +63,16 @@ class Detector(Node):
         self.ended = False
         self.published = 0
         presets = self.get_parameter('presets_file').value
-        if presets:
-            from .pipeline import CalibrationError, IntervalCounter, presets_from_yaml
+        if self.get_parameter('presets_from_twin').value:
+            self.create_subscription(NetworkDescription, ros_io.TOPIC_NETWORK, self.on_network,
+                                     ros_io.QOS_LATCHED)
+        elif presets:
+            from .pipeline import CalibrationError, presets_from_yaml
             try:
-                self.counter = IntervalCounter(presets_from_yaml(presets),
-                                               self.get_parameter('interval_s').value,
-                                               self.get_parameter('orientation').value)
+                self._start_counting(presets_from_yaml(presets))
             except (ValueError, CalibrationError) as e:
                 self.get_logger().fatal(f'presets_file: {e}')
                 raise SystemExit(2) from e
-            self.pub = self.create_publisher(CameraObservation, ros_io.TOPIC_OBSERVATIONS,
-                                             ros_io.QOS_STEP)
-            self.create_subscription(CameraState, ros_io.TOPIC_CAMERA_STATES, self.on_state,
-                                     ros_io.QOS_STEP)
         uri = self.get_parameter('source').value
         if uri:
             self.source = VideoSource(uri)
@@ -76,11 +80,39 @@ class Detector(Node):
             self.create_timer(1.0 / self.get_parameter('fps').value, self.on_tick)
         else:
             self.create_subscription(Image, self.get_parameter('image_topic').value,
-                                     self.on_image, qos_profile_sensor_data)
+                                     self.on_image, ros_io.QOS_FRAMES
+                                     if self.get_parameter('presets_from_twin').value
+                                     else qos_profile_sensor_data)
         self.diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.create_timer(1.0, self.on_diagnostics)
         self.get_logger().info(f'camera {self.camera_id}: reading {uri or "image topic"}'
                                + (f', counting with presets {presets}' if presets else ''))
+
+    def _start_counting(self, presets):
+        from .pipeline import IntervalCounter
+        self.counter = IntervalCounter(presets, self.get_parameter('interval_s').value,
+                                       self.get_parameter('orientation').value,
+                                       origin_s=60.0 * self.get_parameter('origin_min').value)
+        self.pub = self.create_publisher(CameraObservation, ros_io.TOPIC_OBSERVATIONS,
+                                         ros_io.QOS_STEP)
+        self.create_subscription(CameraState, ros_io.TOPIC_CAMERA_STATES, self.on_state,
+                                 ros_io.QOS_STEP)
+
+    def on_network(self, msg: NetworkDescription):
+        if self.counter is not None:
+            return
+        from ttcx_sim_bridge.twin_camera import twin_view
+        net = ros_io.network_or_exit(self, msg)
+        try:
+            cam = net.camera(self.camera_id)
+        except KeyError as e:
+            self.get_logger().fatal(str(e))
+            raise SystemExit(2) from e
+        w, h = self.get_parameter('render_width').value, self.get_parameter('render_height').value
+        self._start_counting({k: twin_view(net, self.camera_id, k, 60.0, w, h)
+                              for k in range(cam.num_orientations)})
+        self.get_logger().info(f"camera {self.camera_id}: counting the twin's rendered frames "
+                               f'({cam.num_orientations} presets, {w}x{h})')
 
     def on_tick(self):
         if self.ended:
@@ -98,7 +130,8 @@ class Detector(Node):
     def end_of_video(self):
         self.ended = True
         self.source.close()
-        if self.counter is not None and self.counter.core is not None:
+        if self.counter is not None and self.counter.core is not None and \
+                self.counter.core.observed_s > 0:
             self.publish(*self.counter.close())
         self.get_logger().info(f'camera {self.camera_id}: end of video after {self.frames} '
                                f'frames; {self.published} observations published')

@@ -220,11 +220,12 @@ class IntervalCounter:
     an orientation without a preset is not counted, and says so)."""
 
     def __init__(self, presets: Mapping[int, View], interval_s: float = 60.0,
-                 orientation: int = 0, frame_rate: float = 10.0):
+                 orientation: int = 0, frame_rate: float = 10.0, origin_s: float = 0.0):
         if interval_s <= 0:
             raise ValueError('interval_s must be > 0')
         self.presets = dict(presets)
         self.interval_s = float(interval_s)
+        self.origin_s = float(origin_s)  # interval 0 starts here (the bridge's step 0)
         self.frame_rate = frame_rate
         self.core = None
         self.orientation = None
@@ -254,7 +255,7 @@ class IntervalCounter:
         """:return: [(interval index, orientation, observed s, [LinkInterval])] the frame
         closed."""
         done = []
-        k = int(t // self.interval_s)
+        k = int((t - self.origin_s + 1e-9) // self.interval_s)
         if self.index is None:
             self.index = k
         if k > self.index and self.core is not None:
@@ -262,6 +263,10 @@ class IntervalCounter:
         self.index = max(self.index, k)
         if self.core is not None:
             self.core.process(frame, t, dt, slewing)
+            end = self.origin_s + (self.index + 1) * self.interval_s
+            if t + dt >= end - 1e-6:  # the interval's last frame: close it now (lockstep
+                done.append(self.close())  # waits for this observation)
+                self.index += 1
         return done
 
 

@@ -29,6 +29,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Image
 from ttcx_msgs.msg import (CameraObservation, CameraState, Incident, LinkState,
                            NetworkDescription)
 from ttcx_msgs.srv import GetNetwork, InjectIncident, SetTilt
@@ -86,6 +87,15 @@ class Bridge(Node):
             description='YAML file with an incidents: list (link, lanes, start_min, '
                         'duration_min)'))
         p('initial_orientation', 0, ParameterDescriptor(description='orientation at start'))
+        p('render_cameras', [''], ParameterDescriptor(
+            description='cameras whose view is rendered and published as sensor_msgs/Image on '
+                        '/ttcx/camera_<id>/image (mono8); [""] = none'))
+        p('render_fps', 5.0, ParameterDescriptor(description='rendered frames per second [Hz]'))
+        p('render_width', 320, ParameterDescriptor(description='rendered frame width [px]'))
+        p('render_height', 180, ParameterDescriptor(description='rendered frame height [px]'))
+        p('ideal_for_rendered', False, ParameterDescriptor(
+            description='also publish the ideal observation of a rendered camera (false: its '
+                        'detector node is the camera)'))
         self.mode = self.get_parameter('mode').value
         if self.mode not in ('lockstep', 'free_run'):
             self._fatal(f'mode must be lockstep or free_run, not {self.mode!r}', 2)
@@ -133,6 +143,13 @@ class Bridge(Node):
                                              ros_io.QOS_STEP)
         self.pub_cam = self.create_publisher(CameraState, ros_io.TOPIC_CAMERA_STATES,
                                              ros_io.QOS_STEP)
+        self.render = [c for c in self.get_parameter('render_cameras').value if c]
+        bad = [c for c in self.render if c not in self.cameras.cams]
+        if bad:
+            self._fatal(f'render_cameras: unknown camera ids {bad}', 2)
+        self.views = {}
+        self.pub_img = {c: self.create_publisher(Image, f'{ros_io.NS}/camera_{c}/image',
+                                                 ros_io.QOS_FRAMES) for c in self.render}
         self.create_service(SetTilt, ros_io.SRV_SET_TILT, self.on_set_tilt)
         self.create_service(InjectIncident, ros_io.SRV_INJECT_INCIDENT, self.on_incident)
         self.create_service(GetNetwork, ros_io.SRV_GET_NETWORK, self.on_get_network)
@@ -213,7 +230,7 @@ class Bridge(Node):
             self.get_logger().info(f'{c.incident_id}: link {c.link_id} lanes {lanes} closed at '
                                    f'{now:.0f} s for {c.duration_s / 60:.0f} min')
         try:
-            m = self.sim.advance()
+            m = self.sim.advance(on_substep=self._render if self.render else None)
         except SimError as e:
             self.get_logger().fatal(str(e))
             raise SystemExit(1) from e
@@ -228,7 +245,11 @@ class Bridge(Node):
         truth.header.stamp = stamp
         self.pub_truth.publish(truth)
         step_start = m.time_s - self.sim.config.step_s
+        ideal_rendered = self.get_parameter('ideal_for_rendered').value
         for cid in self.cameras.cams:
+            if cid in self.render and not ideal_rendered:
+                self._publish_camera_state(cid, stamp)
+                continue  # its detector node reports what it counted in the frames
             o = self.cameras.observe(cid, step_start, self.sim.config.sim_step_s, m.entered,
                                      m.speeds)
             msg = CameraObservation(camera_id=cid, source=CameraObservation.SOURCE_IDEAL,
@@ -263,6 +284,28 @@ class Bridge(Node):
             self.decided = set()
             self.state = 'wait'
             self.deadline = time.monotonic() + self.get_parameter('lockstep_timeout_s').value
+
+    def _render(self, t: float):
+        """After each SUMO step: the rendered cameras' frames of the second that just ended."""
+        from .twin_camera import TwinCameraView
+        fps = float(self.get_parameter('render_fps').value)
+        dt_sim = self.sim.config.sim_step_s
+        n = max(1, int(round(fps * dt_sim)))
+        for cid in self.render:
+            cam = self.cameras.cams[cid]
+            view = self.views.get(cid)
+            if view is None or view.orientation != cam.orientation:
+                view = self.views[cid] = TwinCameraView(
+                    self.sim, cid, cam.orientation, width=self.get_parameter('render_width').value,
+                    height=self.get_parameter('render_height').value)
+            view.sample(t)
+            for k, frame in enumerate(view.frames(n, 1.0 / fps, offset_s=-dt_sim)):
+                gray = np.ascontiguousarray(frame.mean(axis=2).astype(np.uint8))
+                msg = Image(height=gray.shape[0], width=gray.shape[1], encoding='mono8',
+                            is_bigendian=0, step=gray.shape[1], data=gray.tobytes())
+                msg.header.stamp = sim_time(t - dt_sim + k / fps)
+                msg.header.frame_id = f'camera_{cid}'
+                self.pub_img[cid].publish(msg)
 
     def _latency_text(self) -> str:
         if not self.latency_ms:

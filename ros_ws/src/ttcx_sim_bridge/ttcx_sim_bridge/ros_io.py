@@ -38,6 +38,9 @@ QOS_LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
 # 0.05-1.2 s here) still gets that step: the lockstep protocol never waits on a lost message.
 QOS_STEP = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST)
+# Rendered camera frames in lockstep: reliable, one control step of frames deep (60 s x 5 fps).
+QOS_FRAMES = QoSProfile(depth=400, reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
 
 
 def network_or_exit(node: Node, msg):

@@ -14,7 +14,22 @@ from typing import Dict, List, Tuple
 
 import numpy as np
 
-from .render import Band, perspective_view, Renderer, RenderOptions, Vehicle
+from .render import Band, perspective_view, Renderer, RenderOptions, Vehicle, View
+
+
+def twin_view(net, camera_id: str, orientation: int, visible_m: float = 60.0,
+              width: int = 640, height: int = 360) -> View:
+    """The rendered view of a camera orientation: a band per covered link, inbound links moving
+    towards +x (the camera's junction), outbound ones away. The detector builds the same view
+    from the network description (its preset for that orientation)."""
+    cam = net.camera(camera_id)
+    links = {lk.id: lk for lk in net.links}
+    bands, y = [], 0.0
+    for lid in cam.orientations[orientation].link_ids:
+        lk = links[lid]
+        bands.append(Band(lid, y, lk.lanes, 1 if lk.to_node == cam.node_id else -1))
+        y += lk.lanes * 3.5
+    return perspective_view(width, height, float(visible_m), bands)
 
 
 class TwinCameraView:
@@ -22,22 +37,16 @@ class TwinCameraView:
     def __init__(self, sim, camera_id: str, orientation: int, visible_m: float = 60.0,
                  width: int = 640, height: int = 360, options: RenderOptions = None):
         net = sim.net
-        cam = net.camera(camera_id)
-        links = {lk.id: lk for lk in net.links}
-        self.sim = sim
-        self.visible_m = float(visible_m)
-        self.items = []  # (link id, SUMO edge, lane length, inbound)
-        bands, y = [], 0.0
         index = net.link_index()
-        for lid in cam.orientations[orientation].link_ids:
-            lk = links[lid]
-            inbound = lk.to_node == cam.node_id
-            edge = sim.edges[index[lid]]
+        self.sim = sim
+        self.orientation = orientation
+        self.visible_m = float(visible_m)
+        self.view = twin_view(net, camera_id, orientation, visible_m, width, height)
+        self.items = []  # (link id, SUMO edge, lane length, inbound)
+        for b in self.view.bands:
+            edge = sim.edges[index[b.link_id]]
             length = float(sim.sumo.lane.getLength(f'{edge}_0'))
-            self.items.append((lid, edge, length, inbound))
-            bands.append(Band(lid, y, lk.lanes, 1 if inbound else -1))
-            y += lk.lanes * 3.5
-        self.view = perspective_view(width, height, self.visible_m, bands)
+            self.items.append((b.link_id, edge, length, b.direction > 0))
         self.renderer = Renderer(self.view, options or RenderOptions())
         self.ids: Dict[str, int] = {}
         self.prev_x: Dict[str, float] = {}
@@ -71,10 +80,12 @@ class TwinCameraView:
         self.prev_x = seen
         self.current = out
 
-    def frames(self, n: int, dt: float):
-        """``n`` frames ``dt`` apart from the last sample (vehicles moved on at their speed)."""
+    def frames(self, n: int, dt: float, offset_s: float = 0.0):
+        """``n`` frames ``dt`` apart from ``offset_s`` after the last sample (vehicles moved on,
+        or back for a negative offset, at their speed)."""
         for k in range(n):
-            vs = [Vehicle(veh.vid, veh.link_id, veh.x_m + speed * k * dt, veh.lane,
+            tau = offset_s + k * dt
+            vs = [Vehicle(veh.vid, veh.link_id, veh.x_m + speed * tau, veh.lane,
                           veh.length_m, veh.width_m, veh.shade)
                   for veh, speed in self.current]
             yield self.renderer.draw(vs)
