@@ -28,7 +28,7 @@ from rclpy.node import Node
 from ttcx_msgs.msg import CameraAction, LinkState, NetworkDescription
 from ttcx_msgs.srv import SetTilt
 from ttcx_sim_bridge import ros_io
-from ttcx_sim_bridge.network_msgs import network_from_msg
+from ttcx_sim_bridge.network_msgs import in_network_order, network_from_msg
 
 from . import persist
 from .baselines import camera_rng, make_policy, PolicyConfig, POLICIES
@@ -37,12 +37,10 @@ from .picol import coverage, Feedback, make_loss, orientation_masks, TASKS
 
 def check_state(msg: LinkState, index) -> str:
     """'' when the fused state is usable, else why not."""
-    n = len(msg.link_ids)
-    if not (len(msg.volumes) == n and len(msg.travel_times) == n and len(msg.statuses) == n):
-        return 'array length mismatch'
-    if set(msg.link_ids) != set(index) or n != len(index):
-        unknown = sorted(set(msg.link_ids) - set(index))
-        return f'unknown links {unknown[:3]}' if unknown else 'links missing'
+    try:
+        in_network_order(msg.link_ids, index, msg.volumes, msg.travel_times, msg.statuses)
+    except ValueError as e:
+        return str(e)
     for v, s in zip(msg.volumes, msg.statuses):
         if s != LinkState.STATUS_UNKNOWN and not (np.isfinite(v) and v >= 0):
             return 'non-finite or negative volume on a link with a value'
@@ -267,11 +265,7 @@ class Controller(Node):
         if t >= 1:
             known.update({c: self.last_known[c][1] for c in self.peers if c in self.last_known})
             known.update(self.peer_actions.get(t, {}))
-        order = [self.index[lid] for lid in msg.link_ids]
-        vol = np.empty(len(order))
-        tt = np.empty(len(order))
-        vol[order] = msg.volumes
-        tt[order] = msg.travel_times
+        vol, tt = in_network_order(msg.link_ids, self.index, msg.volumes, msg.travel_times)
         return Feedback(t, vol, tt, coverage(self.net, known, exclude=self.camera_id))
 
     def decide(self, step: int, fb):

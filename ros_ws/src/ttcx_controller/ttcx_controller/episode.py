@@ -25,9 +25,6 @@ from ttcx_sim_bridge.sumo_sim import SimConfig, StepMeasurement, SumoSim
 from .baselines import camera_rng, make_policy, PolicyConfig
 from .picol import coverage, Feedback, JointActions, make_loss, orientation_masks
 
-IN_PROCESS_ONLY = ('oracle',)  # needs the true state of the step it decides: no node runs it
-
-
 @dataclass(frozen=True)
 class EpisodeSpec:
     scenario: str = 'flatbush'

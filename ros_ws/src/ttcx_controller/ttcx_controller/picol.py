@@ -130,8 +130,6 @@ def od_subgraph(net, origin: str, destination: str, max_paths: int = 100_000) ->
     (boundary nodes other than o and d are ends, not ways through). Enumerated with networkx;
     past ``max_paths`` paths (large networks) it keeps the links found so far plus every link
     between nodes reachable from o and reaching d, a superset."""
-    import itertools
-
     import networkx as nx
     kinds = {n.id: n.kind for n in net.nodes}
     for n in (origin, destination):

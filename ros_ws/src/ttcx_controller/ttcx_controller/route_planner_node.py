@@ -20,6 +20,7 @@ from rclpy.node import Node
 from ttcx_msgs.msg import LinkState, NetworkDescription, RouteRecommendation
 from ttcx_msgs.srv import PlanRoute
 from ttcx_sim_bridge import ros_io
+from ttcx_sim_bridge.network_msgs import in_network_order
 
 from .routing import RoutePlanner, Trip
 
@@ -27,13 +28,7 @@ from .routing import RoutePlanner, Trip
 def travel_times(msg: LinkState, index, allow_inf: bool = False) -> np.ndarray:
     """[links] in network order; raises ValueError naming what is wrong (+inf, a closed link, is
     allowed in the ground truth only)."""
-    n = len(msg.link_ids)
-    if len(msg.travel_times) != n:
-        raise ValueError('array length mismatch')
-    if set(msg.link_ids) != set(index) or n != len(index):
-        raise ValueError('links differ from the network')
-    tt = np.empty(n)
-    tt[[index[lid] for lid in msg.link_ids]] = msg.travel_times
+    tt, = in_network_order(msg.link_ids, index, msg.travel_times)
     if np.any(np.isnan(tt)) or np.any(tt < 0) or (not allow_inf and np.any(np.isinf(tt))):
         raise ValueError('NaN, infinite or negative travel time')
     return tt

@@ -3,6 +3,7 @@
 No rclpy here: the generated message classes are plain Python.
 """
 
+import numpy as np
 from ttcx_msgs.msg import CameraSpec, LinkSpec, NetworkDescription, NodeSpec, OrientationSpec
 
 from .network import Camera, Link, Network, Node, Orientation
@@ -46,3 +47,23 @@ def network_from_msg(msg: NetworkDescription) -> Network:
     if msg.fingerprint and msg.fingerprint != net.fingerprint():
         raise ValueError('NetworkDescription: fingerprint does not match its content')
     return net
+
+
+def in_network_order(link_ids, index, *columns):
+    """Per-link message arrays (parallel to ``link_ids``) as numpy arrays in the network's link
+    order (``index``: link id -> position); raises ValueError when the lengths or the set of
+    links differ from the network."""
+    import numpy as np
+    n = len(link_ids)
+    if any(len(c) != n for c in columns):
+        raise ValueError('array length mismatch')
+    if n != len(index) or set(link_ids) != set(index):
+        unknown = sorted(set(link_ids) - set(index))
+        raise ValueError(f'unknown links {unknown[:3]}' if unknown else 'links missing')
+    order = [index[lid] for lid in link_ids]
+    out = []
+    for c in columns:
+        a = np.empty(n)
+        a[order] = c
+        out.append(a)
+    return out
