@@ -53,7 +53,6 @@ def in_network_order(link_ids, index, *columns):
     """Per-link message arrays (parallel to ``link_ids``) as numpy arrays in the network's link
     order (``index``: link id -> position); raises ValueError when the lengths or the set of
     links differ from the network."""
-    import numpy as np
     n = len(link_ids)
     if any(len(c) != n for c in columns):
         raise ValueError('array length mismatch')
