@@ -2,7 +2,9 @@
 # camera, in lockstep (every step waits for every controller's decision: reproducible by seed).
 # Start it with:  ./ttcx launch graphs/flatbush.yaml [--num-cameras N] [--arg seed=3] ...
 # (./ttcx demo runs it for a whole day); the summary lands in the run folder (--log-dir).
-# The detectors (issue 6) join this file when they land.
+# Cameras seen through video: --arg vision=1,3 (or all) renders those cameras' views in the twin
+# and starts a detector node per camera that counts the frames (MOG2 + ByteTrack); the others
+# keep the bridge's ideal detector. Rendering and counting cost ~0.5 s per camera per step.
 name: flatbush
 description: Flatbush Avenue corridor, 6 pan-tilt cameras, SUMO twin in lockstep
 args:
@@ -24,6 +26,8 @@ args:
   origin: ""           # task=route: trip origin node (paper: 12)
   destination: ""      # task=route: trip destination node (paper: 8)
   trip_start_min: 290.0 # route planner trip mode (origin/destination set): departure minute
+  vision: ""           # cameras observed by a detector node on rendered frames: "1,3", "all"
+  render_fps: 5.0      # vision cameras: rendered frames per simulated second
 cameras: ["1", "2", "3", "4", "5", "6"]
 use_sim_time: false   # per node below: the bridge publishes /clock, the others follow it
 nodes:
@@ -33,8 +37,17 @@ nodes:
     params: [ttcx_sim_bridge/sumo_bridge.yaml]
     parameters: {scenario: "${scenario}", seed: "${seed}", begin_min: "${begin_min}",
                  end_min: "${end_min}", mode: "${mode}", min_truth_subscribers: 1,
-                 incidents_file: "${incidents_file}"}
+                 incidents_file: "${incidents_file}", render_cameras: "${vision}",
+                 render_fps: "${render_fps}"}
     required: true     # the day is over when the bridge exits: the graph shuts down
+  - name: detector_${camera}
+    per_camera: "${vision}"
+    package: ttcx_detector
+    executable: detector_node
+    params: [ttcx_detector/detector.yaml]
+    parameters: {camera_id: "${camera}", image_topic: "/ttcx/camera_${camera}/image",
+                 presets_from_twin: true, fps: "${render_fps}", origin_min: "${begin_min}",
+                 interval_s: 60.0, use_sim_time: true}
   - name: predictor
     package: ttcx_predictor
     executable: predictor_node

@@ -35,8 +35,8 @@ Graph file::
         respawn: false            # true: restart it when it dies
         respawn_delay: 1.0        # seconds
       - name: controller_${camera}
-        per_camera: true          # one instance per camera
-        ...
+        per_camera: true          # one instance per camera; or a string of comma-separated
+        ...                       #   camera ids, e.g. "${vision}" ("all"; "" = no instance)
 """
 
 import argparse
@@ -111,6 +111,24 @@ def _subst(value, env: Dict[str, object]):
     if isinstance(value, dict):
         return {k: _subst(v, env) for k, v in value.items()}
     return value
+
+
+def per_camera(value, cameras: List[str], env: Dict, where: str) -> List[str]:
+    """The cameras a node is instantiated for: all of them (``true``), none (``false``/``""``),
+    or the ids of a comma-separated string after substitution (``"all"`` = every camera)."""
+    if isinstance(value, bool):
+        return list(cameras) if value else []
+    if not isinstance(value, str):
+        raise GraphError(f'{where}: true, false or a comma-separated string of camera ids')
+    text = str(_subst(value, env)).strip()
+    if text == 'all':
+        return list(cameras)
+    ids = [c.strip() for c in text.split(',') if c.strip()]
+    bad = [c for c in ids if c not in cameras]
+    if bad:
+        raise GraphError(f'{where}: {value!r} names cameras {", ".join(bad)} that the run does '
+                         f'not have ({", ".join(cameras)})')
+    return ids
 
 
 def find_executable(package: str, executable: str) -> Path:
@@ -213,7 +231,10 @@ def load_graph(path: Path, args, run_dir: Optional[Path] = None) -> List[NodeSpe
         for key in ('name', 'package', 'executable'):
             if not isinstance(raw.get(key), str) or not raw[key]:
                 raise GraphError(f'{where}.{key}: required string')
-        instances = [{'camera': c} for c in cameras] if raw.get('per_camera') else [{}]
+        instances = [{'camera': c} for c in per_camera(raw.get('per_camera', False), cameras,
+                                                      env, f'{where}.per_camera')]
+        if not raw.get('per_camera'):
+            instances = [{}]
         for inst in instances:
             e = dict(env, **inst)
             name = _subst(raw['name'], e)

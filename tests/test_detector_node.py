@@ -92,8 +92,10 @@ def test_the_twin_renders_camera_1_and_its_detector_replaces_the_ideal_one(spawn
     import sys
     rclpy.init()
     node = rclpy.create_node('ttcx_test_vision')
-    obs, truth = [], []
+    obs, truth, rendered = [], [], []
     node.create_subscription(CameraObservation, ros_io.TOPIC_OBSERVATIONS, obs.append,
+                             ros_io.QOS_STEP)
+    node.create_subscription(CameraObservation, ros_io.topic_render_truth('1'), rendered.append,
                              ros_io.QOS_STEP)
     node.create_subscription(LinkState, ros_io.TOPIC_GROUND_TRUTH, truth.append,
                              ros_io.QOS_STEP)
@@ -114,14 +116,117 @@ def test_the_twin_renders_camera_1_and_its_detector_replaces_the_ideal_one(spawn
         assert [m.step for m in cam1] == [0, 1, 2, 3]
         assert all(m.source == CameraObservation.SOURCE_VISION for m in cam1)  # no ideal one
         assert all(m.source == CameraObservation.SOURCE_IDEAL for m in obs if m.camera_id != '1')
-        # a loose check: the twin's truth counts link *entries*, the detector's line is in the
-        # middle of the 60 m next to node 1 (queues and travel time in between); the exact
-        # comparison with the rendered crossings is in ttcx_detector/test
-        for lid in ('1-2', '2-1'):
-            counted = sum(m.counts[list(m.link_ids).index(lid)] for m in cam1)
-            true = sum(s.volumes[list(s.link_ids).index(lid)] / 60.0 for s in truth)
-            assert counted > 0 and abs(counted - true) <= max(5, 0.35 * true), \
-                (lid, counted, true)
+        # the bridge's exact crossings of the rendered view, step by step: the same
+        # orientation and links as the detector's observation (round robin: a slew every
+        # step), and counts within 10 % over the run
+        assert [m.step for m in rendered] == [0, 1, 2, 3]
+        counted, true = 0, 0
+        for seen, exact in zip(cam1, rendered):
+            why = (seen, exact)
+            assert seen.orientation == exact.orientation, why
+            assert sorted(seen.link_ids) == sorted(exact.link_ids) and seen.link_ids, why
+            assert abs(seen.interval_s - exact.interval_s) <= 1.0, why
+            counted += sum(seen.counts)
+            true += sum(exact.counts)
+        assert true > 20 and abs(counted - true) <= max(2, 0.1 * true), (counted, true)
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
+
+
+def _diag_values(msgs):
+    """key -> value of the latest detector status on /diagnostics."""
+    for arr in reversed(msgs):
+        for st in arr.status:
+            if st.name.startswith('ttcx_detector'):
+                return {kv.key: kv.value for kv in st.values}
+    return {}
+
+
+def test_bad_frames_are_rejected_with_a_counter_and_the_node_keeps_counting(spawn, same_domain,
+                                                                            tmp_path):
+    """Empty, truncated, wrongly encoded and wrong-size sensor_msgs/Images over DDS: each is
+    refused, logged once, counted in /diagnostics; the good frames around them are counted and
+    annotated on the debug image."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.qos import qos_profile_sensor_data
+    from sensor_msgs.msg import Image
+    presets = tmp_path / 'presets.yaml'
+    presets.write_text(PRESETS)
+    rclpy.init()
+    node = rclpy.create_node('ttcx_test_bad_frames')
+    diags, debug = [], []
+    node.create_subscription(DiagnosticArray, '/diagnostics', diags.append, 10)
+    node.create_subscription(Image, '/ttcx/camera_1/debug_image', debug.append,
+                             qos_profile_sensor_data)
+    pub = node.create_publisher(Image, '/test/image', ros_io.QOS_FRAMES)
+    view = perspective_view(640, 360, 60.0, [Band('2-1', 0.0, 2, -1), Band('1-2', 7.0, 2, 1)])
+    road = SyntheticRoad(view, {'2-1': 900.0, '1-2': 900.0}, seed=1)
+    renderer = Renderer(view, RenderOptions(seed=1))
+
+    def image(h, w, enc, data, step=None, k=0):
+        msg = Image(height=h, width=w, encoding=enc, step=w * (3 if enc == 'bgr8' else 1)
+                    if step is None else step, data=data)
+        msg.header.stamp.sec = k
+        return msg
+
+    def good(k):
+        return image(360, 640, 'bgr8', renderer.draw(road.step(0.1)).tobytes(), k=k)
+
+    try:
+        proc, out = spawn(detector_cmd('image_topic:=/test/image', 'image_reliable:=true',
+                                       f'presets_file:={presets}',
+                                       'debug_image:=true', 'fps:=10.0'), same_domain)
+        out.wait_for('counting with presets', timeout=30)
+        end = time.monotonic() + 20
+        while pub.get_subscription_count() == 0 and time.monotonic() < end:
+            rclpy.spin_once(node, timeout_sec=0.05)
+        bad = [image(0, 0, 'bgr8', b''),  # empty
+               image(360, 640, 'bgr8', b'\x00' * 1000),  # truncated
+               image(360, 640, 'yuv422', b'\x00' * 640 * 360 * 2),  # wrong encoding
+               image(180, 320, 'mono8', b'\x00' * 320 * 180)]  # wrong size
+        msgs = [good(0)] + bad + [good(k) for k in range(1, 60)] + bad
+        for m in msgs:
+            pub.publish(m)
+            for _ in range(3):
+                rclpy.spin_once(node, timeout_sec=0.01)
+        want = {'rejected: empty frame': '2', 'rejected: truncated image': '2',
+                "rejected: unsupported encoding 'yuv422'": '2',
+                'rejected: wrong size 320x180 (expected 640x360)': '2', 'frames_accepted': '60'}
+        end = time.monotonic() + 20
+        while time.monotonic() < end and \
+                any(_diag_values(diags).get(k) != v for k, v in want.items()):
+            rclpy.spin_once(node, timeout_sec=0.05)
+        got = _diag_values(diags)
+        assert all(got.get(k) == v for k, v in want.items()), got
+        assert proc.poll() is None, out.text()  # still running
+        text = out.text()
+        for cause in ('empty frame', 'truncated image', "unsupported encoding 'yuv422'"):
+            assert text.count(f'rejected frame: {cause}') == 1, text  # logged once, then counted
+        assert debug and debug[-1].encoding == 'bgr8' and \
+            (debug[-1].height, debug[-1].width) == (360, 640)
+        img = np.frombuffer(bytes(debug[-1].data), np.uint8).reshape(360, 640, 3)
+        assert (np.abs(img[:, :, 2].astype(int) - img[:, :, 1]) > 60).any()  # coloured marks
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+def test_a_corrupt_video_file_is_retried_with_backoff_and_the_node_stays_up(spawn, ros_env,
+                                                                           tmp_path):
+    broken = tmp_path / 'broken.mp4'
+    broken.write_bytes(b'\x00\x00\x00\x18ftypmp42' + os.urandom(4096))
+    proc, out = spawn(detector_cmd(f'source:={broken}', 'fps:=20.0'), ros_env)
+    out.wait_for('gave no frame', timeout=30)
+    out.wait_for('retry 2,', timeout=30)
+    assert proc.poll() is None  # still up, retrying
+    proc.send_signal(2)
+    assert proc.wait(timeout=20) in (0, -2, 130)
+
+
+def test_the_yolo_backend_without_its_weights_stops_at_start_up_naming_the_file(spawn, ros_env,
+                                                                               tmp_path):
+    missing = tmp_path / 'yolov8n.onnx'
+    proc, out = spawn(detector_cmd('backend:=yolo', f'weights:={missing}'), ros_env)
+    assert proc.wait(timeout=30) == 2
+    assert f'yolo weights file {missing} does not exist' in out.text()

@@ -98,3 +98,25 @@ def test_dry_run_prints_commands_with_isolated_parameters(spawn, ros_env, tmp_pa
     assert '__node:=controller_1' in text and '__node:=network' in text
     params = (tmp_path / 'params/controller_1.yaml').read_text()
     assert "camera_id: '1'" in params  # stays a string even though 1 parses as an integer
+
+
+def test_vision_arg_starts_a_detector_per_listed_camera_and_renders_them(spawn, ros_env,
+                                                                         tmp_path):
+    flatbush = str(ROOT / 'graphs/flatbush.yaml')
+    proc, out = spawn(LAUNCH + [flatbush, '--dry-run', '--log-dir', str(tmp_path),
+                                '--arg', 'vision=1,3'], ros_env)
+    assert proc.wait(timeout=30) == 0, out.text()
+    text = out.text()
+    assert '__node:=detector_1' in text and '__node:=detector_3' in text
+    assert '__node:=detector_2' not in text
+    assert 'render_cameras: 1,3' in (tmp_path / 'params/sumo_bridge.yaml').read_text()
+    assert 'image_topic: /ttcx/camera_3/image' in \
+        (tmp_path / 'params/detector_3.yaml').read_text()
+    # the default: no detector at all
+    proc, out = spawn(LAUNCH + [flatbush, '--dry-run', '--log-dir', str(tmp_path / 'b')],
+                      ros_env)
+    assert proc.wait(timeout=30) == 0 and '__node:=detector_' not in out.text()
+    proc, out = spawn(LAUNCH + [flatbush, '--dry-run', '--log-dir', str(tmp_path / 'c'),
+                                '--arg', 'vision=1,9'], ros_env)
+    assert proc.wait(timeout=30) == 2
+    assert 'names cameras 9 that the run does not have' in out.text()

@@ -10,7 +10,7 @@ nodes:
     package: ttcx_sim_bridge
     executable: sumo_bridge
     params: [ttcx_sim_bridge/sumo_bridge.yaml]
-    parameters: {begin_min: "${begin_min}", end_min: "${end_min}", render_cameras: ["1"],
+    parameters: {begin_min: "${begin_min}", end_min: "${end_min}", render_cameras: "1",
                  render_fps: 5.0, min_truth_subscribers: 1, lockstep_timeout_s: 20.0}
     required: true
   - name: detector_1

@@ -6,9 +6,12 @@ publishes one CameraObservation (source VISION) per ``interval_s`` of video time
 The orientation and slewing come from the camera's CameraState (/ttcx/camera_states); a new
 orientation switches to its preset (lines, calibration) and re-learns the background; nothing is
 counted while slewing. A video file ends with a last, partial observation. The pipeline is
-``ttcx_detector.pipeline`` (MOG2 + ByteTrack + line counting + homography speeds).
+``ttcx_detector.pipeline`` (a ``ttcx_detector.backends`` detector, MOG2 by default or YOLO on a
+local weights file, + ByteTrack + line counting + homography speeds); ``debug_image`` publishes
+what it saw, annotated.
 """
 
+import math
 import os
 import sys
 
@@ -33,6 +36,9 @@ class Detector(Node):
             description='video file path or stream URL; empty subscribes to image_topic'))
         d('image_topic', 'image_raw', ParameterDescriptor(
             description='sensor_msgs/Image topic when source is empty'))
+        d('image_reliable', False, ParameterDescriptor(
+            description='image_topic: subscribe reliable, 400 frames deep (no frame lost; '
+                        "the twin's frames always are); false = sensor-data QoS (best effort)"))
         d('fps', 30.0, ParameterDescriptor(
             description='frames read per second from a file/stream source [Hz]'))
         d('video_fps', 0.0, ParameterDescriptor(
@@ -50,6 +56,17 @@ class Detector(Node):
         d('render_height', 180, ParameterDescriptor(description='presets_from_twin: height'))
         d('origin_min', 0.0, ParameterDescriptor(
             description="start of interval 0, minute of day (the bridge's begin_min)"))
+        d('backend', 'mog2', ParameterDescriptor(
+            description='detection backend: mog2 (no weights) | yolo (needs weights)'))
+        d('weights', '', ParameterDescriptor(
+            description='yolo: local weights file, .onnx (OpenCV DNN) or .pt (ultralytics); '
+                        'never downloaded'))
+        d('learn_s', 1.0, ParameterDescriptor(
+            description='mog2: seconds of video that (re-)learn the background after a start or '
+                        'a slew; nothing is detected meanwhile [s]'))
+        d('debug_image', False, ParameterDescriptor(
+            description='publish an annotated BGR image (lines, counts, tracks) per frame on '
+                        '/ttcx/camera_<id>/debug_image'))
         self.camera_id = self.get_parameter('camera_id').value
         if not self.camera_id:
             self.get_logger().fatal('parameter camera_id is required')
@@ -58,10 +75,30 @@ class Detector(Node):
         self.logged = set()
         self.source = None
         self.counter = None
+        self.early_state = None  # latest CameraState heard before the presets were known
         self.frames = 0
-        self.slewing = False
+        self.slew_until = -math.inf  # camera time until which the camera slews [s]
         self.ended = False
         self.published = 0
+        self.retries = 0  # failed reconnects in the current outage of the source
+        self.seen_reconnects = 0
+        from .backends import DetectorConfigError, make_detector
+        try:
+            name = self.get_parameter('backend').value
+            rate = self.video_rate()
+            kw = {'learn_frames': max(2, round(rate * self.get_parameter('learn_s').value))} \
+                if name == 'mog2' else {}
+            self.backend = make_detector(name, self.get_parameter('weights').value, **kw)
+        except DetectorConfigError as e:
+            self.get_logger().fatal(f'detector backend: {e}')
+            raise SystemExit(2) from e
+        self.pub_debug = self.create_publisher(
+            Image, ros_io.NS + f'/camera_{self.camera_id}/debug_image', qos_profile_sensor_data) \
+            if self.get_parameter('debug_image').value else None
+        # created before the image subscription: when a state change and frames are both
+        # waiting, the executor takes the state first (frames after a slew use the new preset)
+        self.create_subscription(CameraState, ros_io.TOPIC_CAMERA_STATES, self.on_state,
+                                 ros_io.QOS_STEP)
         presets = self.get_parameter('presets_file').value
         if self.get_parameter('presets_from_twin').value:
             self.create_subscription(NetworkDescription, ros_io.TOPIC_NETWORK, self.on_network,
@@ -79,9 +116,10 @@ class Detector(Node):
             self.is_file = os.path.isfile(uri)
             self.create_timer(1.0 / self.get_parameter('fps').value, self.on_tick)
         else:
+            reliable = self.get_parameter('image_reliable').value or \
+                self.get_parameter('presets_from_twin').value
             self.create_subscription(Image, self.get_parameter('image_topic').value,
-                                     self.on_image, ros_io.QOS_FRAMES
-                                     if self.get_parameter('presets_from_twin').value
+                                     self.on_image, ros_io.QOS_FRAMES if reliable
                                      else qos_profile_sensor_data)
         self.diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.create_timer(1.0, self.on_diagnostics)
@@ -92,11 +130,27 @@ class Detector(Node):
         from .pipeline import IntervalCounter
         self.counter = IntervalCounter(presets, self.get_parameter('interval_s').value,
                                        self.get_parameter('orientation').value,
-                                       origin_s=60.0 * self.get_parameter('origin_min').value)
+                                       origin_s=60.0 * self.get_parameter('origin_min').value,
+                                       detector=self.backend,
+                                       frame_rate=self.video_rate())
         self.pub = self.create_publisher(CameraObservation, ros_io.TOPIC_OBSERVATIONS,
                                          ros_io.QOS_STEP)
-        self.create_subscription(CameraState, ros_io.TOPIC_CAMERA_STATES, self.on_state,
-                                 ros_io.QOS_STEP)
+        if self.early_state is not None:
+            self.on_state(self.early_state)
+
+    def video_rate(self) -> float:
+        """Frames per second of video time: ``video_fps``, else a file's own rate, else
+        ``fps`` (a stream or an image topic delivers about what it is read at)."""
+        if getattr(self, '_rate', None) is None:
+            rate = self.get_parameter('video_fps').value
+            uri = self.get_parameter('source').value
+            if not rate and uri and os.path.isfile(uri):
+                import cv2
+                cap = cv2.VideoCapture(uri)
+                rate = cap.get(cv2.CAP_PROP_FPS) if cap.isOpened() else 0.0
+                cap.release()
+            self._rate = float(rate) if rate and rate > 0 else self.get_parameter('fps').value
+        return self._rate
 
     def on_network(self, msg: NetworkDescription):
         if self.counter is not None:
@@ -122,9 +176,20 @@ class Detector(Node):
         if frame is None:
             if self.is_file and was == 'streaming' and self.frames:
                 self.end_of_video()
+            elif self.source.reconnects != self.seen_reconnects:  # one more failed try
+                self.seen_reconnects = self.source.reconnects
+                self.retries += 1
+                if self.retries in (1, 2, 4, 8) or self.retries % 50 == 0:  # not every retry
+                    self.get_logger().warn(
+                        f'camera {self.camera_id}: source {self.source.uri} gave no frame '
+                        f'(cannot open it, or the stream broke); retry {self.retries}, next '
+                        f'in {self.source.next_try - self.source.clock():.1f} s')
             return
-        rate = self.get_parameter('video_fps').value or self.source.fps or \
-            self.get_parameter('fps').value
+        if self.retries:
+            self.get_logger().info(f'camera {self.camera_id}: source back after '
+                                   f'{self.retries} retries')
+            self.retries = 0
+        rate = self.get_parameter('video_fps').value or self.source.fps or self.video_rate()
         self.on_frame(frame, self.frames / rate, 1.0 / rate)
 
     def end_of_video(self):
@@ -143,16 +208,29 @@ class Detector(Node):
             self._log_once(cause)
             return
         t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-        self.on_frame(frame, t, 1.0 / self.get_parameter('fps').value)
+        self.on_frame(frame, t, 1.0 / self.get_parameter('fps').value, stamped=True)
 
     def on_state(self, msg: CameraState):
-        if msg.camera_id != self.camera_id or self.counter is None:
+        if msg.camera_id != self.camera_id:
             return
-        self.slewing = msg.state == CameraState.STATE_SLEWING
+        if self.counter is None:
+            self.early_state = msg  # applied when counting starts (the presets are known)
+            return
+        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        if msg.state == CameraState.STATE_READY:
+            # ready by this stamp at the latest; a known end of the slew stays (frames queued
+            # behind this message may still be from the slew)
+            self.slew_until = min(self.slew_until, t)
+        elif msg.state == CameraState.STATE_SLEWING and math.isfinite(msg.slew_remaining_s) \
+                and msg.slew_remaining_s > 0:
+            self.slew_until = t + msg.slew_remaining_s  # frames stamped before it: slewing
+        else:  # down, or slewing for an unknown time: nothing is counted until it is ready
+            self.slew_until = math.inf
         if not self.counter.set_orientation(msg.orientation):
             self._log_once(f'no preset for orientation {msg.orientation}: not counting')
 
-    def on_frame(self, frame, t: float, dt: float):
+    def on_frame(self, frame, t: float, dt: float, stamped: bool = False):
+        """:param stamped: ``t`` is the frame's camera stamp (image topic), not video time."""
         cause = self.checker.check(frame)
         if cause is not None:
             self._log_once(cause)
@@ -166,8 +244,18 @@ class Detector(Node):
             self.checker.rejected['frame size differs from the preset'] += 1
             self._log_once('frame size differs from the preset')
             return
-        for done in self.counter.feed(frame, t, dt, self.slewing):
+        slewing = (t if stamped else self.get_clock().now().nanoseconds * 1e-9) < \
+            self.slew_until
+        for done in self.counter.feed(frame, t, dt, slewing):
             self.publish(*done)
+        if self.pub_debug is not None:
+            from .pipeline import annotate
+            img = annotate(frame, self.counter.core, slewing)
+            msg = Image(height=img.shape[0], width=img.shape[1], encoding='bgr8', is_bigendian=0,
+                        step=img.shape[1] * 3, data=img.tobytes())
+            msg.header.stamp = self.get_clock().now().to_msg()
+            msg.header.frame_id = f'camera_{self.camera_id}'
+            self.pub_debug.publish(msg)
 
     def publish(self, index: int, orientation: int, observed_s: float, results):
         msg = CameraObservation(camera_id=self.camera_id, source=CameraObservation.SOURCE_VISION,
@@ -194,6 +282,7 @@ class Detector(Node):
         healthy = state in ('streaming', 'subscribed', 'ended')
         level = DiagnosticStatus.OK if healthy else DiagnosticStatus.WARN
         values = [KeyValue(key='source_state', value=state),
+                  KeyValue(key='backend', value=self.backend.name),
                   KeyValue(key='frames_accepted', value=str(self.checker.accepted)),
                   KeyValue(key='observations_published', value=str(self.published))]
         values += [KeyValue(key=f'rejected: {k}', value=str(v))

@@ -44,7 +44,9 @@ def image_msg_to_array(height: int, width: int, encoding: str, step: int,
     channels = {'bgr8': 3, 'rgb8': 3, 'mono8': 1}.get(encoding)
     if channels is None:
         return None, f'unsupported encoding {encoding!r}'
-    if height <= 0 or width <= 0 or step < width * channels or len(data) < step * height:
+    if height <= 0 or width <= 0 or len(data) == 0:
+        return None, 'empty frame'
+    if step < width * channels or len(data) < step * height:
         return None, 'truncated image'
     buf = np.frombuffer(bytes(data), dtype=np.uint8, count=step * height).reshape(height, step)
     img = buf[:, :width * channels].reshape(height, width, channels) if channels == 3 \

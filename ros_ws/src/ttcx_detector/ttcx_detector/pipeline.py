@@ -1,7 +1,8 @@
 """Video -> vehicles -> per-link counts and speeds (pure Python + OpenCV, no rclpy).
 
-- Detection: ``Mog2Detector`` (OpenCV MOG2 background subtraction, morphology, connected
-  components; no weights needed) — it re-learns its background after a slew (``reset``).
+- Detection: a backend of ``ttcx_detector.backends``: ``mog2`` (OpenCV MOG2 background
+  subtraction, no weights; re-learns its background after a slew) or ``yolo`` (a local weights
+  file).
 - Tracking: ByteTrack from Roboflow's maintained ``trackers`` package on ``supervision``
   detections.
 - Counting: one line per link direction of the preset, across its lanes at the middle of the
@@ -22,6 +23,8 @@ import cv2
 import numpy as np
 
 from ttcx_sim_bridge.render import Band, perspective_view, View
+
+from .backends import Mog2Detector  # noqa: F401  (the default backend, re-exported)
 
 
 class CalibrationError(ValueError):
@@ -55,38 +58,6 @@ def preset_from_dict(d: Mapping, where: str = 'preset') -> View:
     return view
 
 
-class Mog2Detector:
-    """Moving blobs as boxes (x0, y0, x1, y1)."""
-
-    name = 'mog2'
-
-    def __init__(self, min_area: int = 60, history: int = 200, var_threshold: float = 25.0,
-                 learn_frames: int = 10):
-        self.min_area = min_area
-        self.history, self.var_threshold = history, var_threshold
-        self.learn_frames = learn_frames
-        self.kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
-        self.reset()
-
-    def reset(self):
-        """Forget the background (after a slew the scene is another one)."""
-        self.bg = cv2.createBackgroundSubtractorMOG2(self.history, self.var_threshold,
-                                                     detectShadows=False)
-        self.frames = 0
-
-    def detect(self, frame: np.ndarray) -> np.ndarray:
-        gray = frame if frame.ndim == 2 else cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY)
-        mask = self.bg.apply(gray, learningRate=-1 if self.frames > self.learn_frames else 0.5)
-        self.frames += 1
-        if self.frames <= self.learn_frames:
-            return np.zeros((0, 4))
-        mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, self.kernel)
-        mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, self.kernel, iterations=2)
-        n, _, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
-        boxes = [(x, y, x + w, y + h) for x, y, w, h, a in stats[1:] if a >= self.min_area]
-        return np.array(boxes, dtype=np.float64).reshape(-1, 4)
-
-
 @dataclass
 class LinkInterval:
     link_id: str
@@ -99,7 +70,10 @@ class CountingCore:
     """Detection + tracking + per-link line counting + speeds for one camera and preset."""
 
     def __init__(self, view: View, detector=None, frame_rate: float = 10.0,
-                 history_frames: int = 5):
+                 history_frames: int = 5, backfill_s: float = 3.0):
+        """:param backfill_s: tracks first seen this long after counting (re)started (a start or
+            the end of a slew: the detector is still learning the background) and already past
+            a line are counted when their speed puts the crossing after the start."""
         import supervision as sv
         from trackers import ByteTrackTracker
         self.sv = sv
@@ -109,6 +83,7 @@ class CountingCore:
         self.tracker_cls = ByteTrackTracker
         self.frame_rate = frame_rate
         self.history = history_frames
+        self.backfill_s = backfill_s
         self.refused = Counter()
         self.set_preset(view)
 
@@ -116,11 +91,17 @@ class CountingCore:
         """A new orientation: new lines, a new background, new tracks."""
         self.view = view
         self.inv = np.linalg.inv(check_homography(view.homography))
+        # lost_track_buffer is in 30 FPS frames whatever the frame rate: 30 keeps a track one
+        # second without a detection (at 5 FPS, int(frame_rate) frames would drop every track
+        # between two frames)
         self.tracker = self.tracker_cls(frame_rate=self.frame_rate, minimum_consecutive_frames=2,
-                                        lost_track_buffer=int(self.frame_rate))
+                                        lost_track_buffer=30)
         self.detector.reset()
         self.tracks: Dict[int, deque] = defaultdict(lambda: deque(maxlen=self.history))
         self.counted: Dict[str, set] = {b.link_id: set() for b in view.bands}
+        self.last_tracks = (np.zeros((0, 4)), np.zeros(0, int))  # boxes, ids of the last frame
+        self.born: Dict[int, Tuple[float, float]] = {}  # track id -> (time, x_m) first seen
+        self.count_from = None  # time of the first frame after a reset (counting starts)
         self.begin_interval()
 
     def begin_interval(self):
@@ -143,12 +124,18 @@ class CountingCore:
         """One frame at time ``t`` covering ``dt`` seconds."""
         if slewing:
             self.detector.reset()
+            self.count_from = None
             return
+        if self.count_from is None:
+            self.count_from = t
         self.observed_s += dt
-        boxes = self.detector.detect(frame)
+        boxes, scores = self.detector.detect(frame)
         det = self.sv.Detections(xyxy=boxes.astype(np.float32),
-                                 confidence=np.ones(len(boxes), np.float32))
+                                 confidence=np.asarray(scores, np.float32))
         tracked = self.tracker.update(det, timestamp=t)
+        self.last_tracks = (np.asarray(tracked.xyxy).reshape(-1, 4),
+                            np.asarray(tracked.tracker_id).reshape(-1)) if len(tracked) \
+            else (np.zeros((0, 4)), np.zeros(0, int))
         if len(tracked) == 0:
             return
         xyxy = tracked.xyxy
@@ -163,6 +150,7 @@ class CountingCore:
                 continue
             hist = self.tracks[int(tid)]
             hist.append((t, float(x_m), float(y_m)))
+            born_t, born_x = self.born.setdefault(int(tid), (t, float(x_m)))
             if len(hist) < 2:
                 continue
             band = self._band(float(np.median([h[2] for h in hist])) - 0.9)
@@ -170,7 +158,17 @@ class CountingCore:
                 continue
             (t0, x0, _), (t1, x1, _) = hist[0], hist[-1]
             prev_x = hist[-2][1]
-            if (prev_x - mid) * (x_m - mid) <= 0 and np.sign(x_m - prev_x) == band.direction:
+            crossed = (prev_x - mid) * (x_m - mid) <= 0 and \
+                np.sign(x_m - prev_x) == band.direction
+            if not crossed and len(hist) >= 3 and born_t <= self.count_from + self.backfill_s \
+                    and np.sign(born_x - mid) == band.direction and t > born_t:
+                # first seen already past the line while the background was being (re)learnt:
+                # it crossed at born_t - (born_x - mid) / v; count it if that was after counting
+                # started (no track existed before then, so this cannot count a vehicle twice)
+                v = (x_m - born_x) / (t - born_t)
+                crossed = np.sign(v) == band.direction and abs(v) > 0.5 and \
+                    born_t - (born_x - mid) / v >= self.count_from - 1e-6
+            if crossed:
                 self.counted[band.link_id].add(int(tid))
                 self.counts[band.link_id] += 1
                 if t1 > t0:
@@ -220,13 +218,15 @@ class IntervalCounter:
     an orientation without a preset is not counted, and says so)."""
 
     def __init__(self, presets: Mapping[int, View], interval_s: float = 60.0,
-                 orientation: int = 0, frame_rate: float = 10.0, origin_s: float = 0.0):
+                 orientation: int = 0, frame_rate: float = 10.0, origin_s: float = 0.0,
+                 detector=None):
         if interval_s <= 0:
             raise ValueError('interval_s must be > 0')
         self.presets = dict(presets)
         self.interval_s = float(interval_s)
         self.origin_s = float(origin_s)  # interval 0 starts here (the bridge's step 0)
         self.frame_rate = frame_rate
+        self.detector = detector  # one backend for every preset (None: mog2)
         self.core = None
         self.orientation = None
         self.index = None  # interval being counted
@@ -241,7 +241,7 @@ class IntervalCounter:
             self.core = None
             return False
         if self.core is None:
-            self.core = CountingCore(self.presets[k], frame_rate=self.frame_rate)
+            self.core = CountingCore(self.presets[k], self.detector, frame_rate=self.frame_rate)
         else:
             self.core.set_preset(self.presets[k])
         return True
@@ -287,3 +287,25 @@ def count_clip(view: View, rates: Mapping[str, float], seconds: float, fps: floa
     true_speed = {lid: float(np.mean(s)) if s else float('nan')
                   for lid, s in road.mid_speeds.items()}
     return counted, dict(road.crossed), speed, true_speed
+
+
+def annotate(frame: np.ndarray, core: Optional[CountingCore], slewing: bool = False) -> np.ndarray:
+    """A BGR debug image: the counting line of every band with its link id and count so far,
+    the last frame's tracks with their ids, and SLEWING when the camera moves."""
+    img = cv2.cvtColor(frame, cv2.COLOR_GRAY2BGR) if frame.ndim == 2 else frame.copy()
+    if core is not None:
+        view, mid = core.view, core.view.length_m / 2
+        for b in view.bands:
+            a, z = view.to_px([[mid, b.y0_m], [mid, b.y0_m + b.lanes * b.lane_w_m]])
+            cv2.line(img, tuple(int(v) for v in a), tuple(int(v) for v in z), (0, 200, 255), 2)
+            cv2.putText(img, f'{b.link_id}: {core.counts[b.link_id]}',
+                        (int(z[0]) + 4, int((a[1] + z[1]) / 2)), cv2.FONT_HERSHEY_SIMPLEX, 0.4,
+                        (0, 200, 255), 1, cv2.LINE_AA)
+        for (x0, y0, x1, y1), tid in zip(*core.last_tracks):
+            cv2.rectangle(img, (int(x0), int(y0)), (int(x1), int(y1)), (0, 255, 0), 1)
+            cv2.putText(img, str(int(tid)), (int(x0), max(8, int(y0) - 2)),
+                        cv2.FONT_HERSHEY_SIMPLEX, 0.35, (0, 255, 0), 1, cv2.LINE_AA)
+    if slewing:
+        cv2.putText(img, 'SLEWING', (6, 16), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 255), 1,
+                    cv2.LINE_AA)
+    return img

@@ -16,7 +16,7 @@ sumo_bridge:
     min_truth_subscribers: 0  # lockstep: also wait for this many ground-truth subscribers
     incidents_file: ""        # YAML with incidents: [{link, lanes, start_min, duration_min}]
     initial_orientation: 0    # every camera's orientation at start
-    render_cameras: [""]      # cameras rendered to /ttcx/camera_<id>/image (mono8); [""] = none
+    render_cameras: ""        # cameras rendered to /ttcx/camera_<id>/image: "1,3", "all"; "" = none
     render_fps: 5.0           # rendered frames per simulated second [Hz]
     render_width: 320         # rendered frame size [px]
     render_height: 180

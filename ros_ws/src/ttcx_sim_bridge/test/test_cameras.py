@@ -92,3 +92,13 @@ def test_closures_from_yaml_name_the_key():
         closures_from_yaml([{'link': '2-1', 'start_min': 300}])
     with pytest.raises(ValueError, match=r"incidents\[0\]: unknown keys \['when'\]"):
         closures_from_yaml([{'link': '2-1', 'start_min': 1, 'duration_min': 1, 'when': 3}])
+
+
+def test_camera_list_takes_lists_comma_strings_and_all():
+    from ttcx_sim_bridge.cameras import camera_list
+    known = ['1', '2', '3']
+    assert camera_list('', known) == [] and camera_list([''], known) == []
+    assert camera_list('3, 1', known) == ['3', '1'] and camera_list(['2'], known) == ['2']
+    assert camera_list('all', known) == known and camera_list('1,1', known) == ['1']
+    with pytest.raises(ValueError, match=r"unknown camera ids \['7'\]"):
+        camera_list('1,7', known)

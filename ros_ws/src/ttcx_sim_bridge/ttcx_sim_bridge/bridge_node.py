@@ -36,7 +36,7 @@ from ttcx_msgs.srv import GetNetwork, InjectIncident, SetTilt
 import yaml
 
 from . import ros_io
-from .cameras import Closure, closures_from_yaml, ClosureSchedule, SimCameras
+from .cameras import camera_list, Closure, closures_from_yaml, ClosureSchedule, SimCameras
 from .demand import DemandConfig
 from .network import NetworkError
 from .network_msgs import network_to_msg
@@ -87,9 +87,12 @@ class Bridge(Node):
             description='YAML file with an incidents: list (link, lanes, start_min, '
                         'duration_min)'))
         p('initial_orientation', 0, ParameterDescriptor(description='orientation at start'))
-        p('render_cameras', [''], ParameterDescriptor(
+        p('render_cameras', '', ParameterDescriptor(
+            dynamic_typing=True,
             description='cameras whose view is rendered and published as sensor_msgs/Image on '
-                        '/ttcx/camera_<id>/image (mono8); [""] = none'))
+                        '/ttcx/camera_<id>/image (mono8), with the exact crossings per link on '
+                        '/ttcx/camera_<id>/render_truth: a list of ids or a comma-separated '
+                        'string ("1,3", "all"); "" = none'))
         p('render_fps', 5.0, ParameterDescriptor(description='rendered frames per second [Hz]'))
         p('render_width', 320, ParameterDescriptor(description='rendered frame width [px]'))
         p('render_height', 180, ParameterDescriptor(description='rendered frame height [px]'))
@@ -143,13 +146,17 @@ class Bridge(Node):
                                              ros_io.QOS_STEP)
         self.pub_cam = self.create_publisher(CameraState, ros_io.TOPIC_CAMERA_STATES,
                                              ros_io.QOS_STEP)
-        self.render = [c for c in self.get_parameter('render_cameras').value if c]
-        bad = [c for c in self.render if c not in self.cameras.cams]
-        if bad:
-            self._fatal(f'render_cameras: unknown camera ids {bad}', 2)
+        try:
+            self.render = camera_list(self.get_parameter('render_cameras').value,
+                                      list(self.cameras.cams))
+        except ValueError as e:
+            self._fatal(f'render_cameras: {e}', 2)
         self.views = {}
-        self.pub_img = {c: self.create_publisher(Image, f'{ros_io.NS}/camera_{c}/image',
+        self.pub_img = {c: self.create_publisher(Image, ros_io.topic_camera_image(c),
                                                  ros_io.QOS_FRAMES) for c in self.render}
+        self.pub_render_truth = {c: self.create_publisher(
+            CameraObservation, ros_io.topic_render_truth(c), ros_io.QOS_STEP)
+            for c in self.render}
         self.create_service(SetTilt, ros_io.SRV_SET_TILT, self.on_set_tilt)
         self.create_service(InjectIncident, ros_io.SRV_INJECT_INCIDENT, self.on_incident)
         self.create_service(GetNetwork, ros_io.SRV_GET_NETWORK, self.on_get_network)
@@ -247,9 +254,11 @@ class Bridge(Node):
         step_start = m.time_s - self.sim.config.step_s
         ideal_rendered = self.get_parameter('ideal_for_rendered').value
         for cid in self.cameras.cams:
-            if cid in self.render and not ideal_rendered:
-                self._publish_camera_state(cid, stamp)
-                continue  # its detector node reports what it counted in the frames
+            if cid in self.render:
+                self._publish_render_truth(cid, m.step, step_start, stamp)
+                if not ideal_rendered:
+                    self._publish_camera_state(cid, stamp)
+                    continue  # its detector node reports what it counted in the frames
             o = self.cameras.observe(cid, step_start, self.sim.config.sim_step_s, m.entered,
                                      m.speeds)
             msg = CameraObservation(camera_id=cid, source=CameraObservation.SOURCE_IDEAL,
@@ -299,6 +308,8 @@ class Bridge(Node):
                     self.sim, cid, cam.orientation, width=self.get_parameter('render_width').value,
                     height=self.get_parameter('render_height').value)
             view.sample(t)
+            if t <= cam.slew_until_s:
+                view.take_truth()  # a slewing camera sees nothing: no crossing counts
             for k, frame in enumerate(view.frames(n, 1.0 / fps, offset_s=-dt_sim)):
                 gray = np.ascontiguousarray(frame.mean(axis=2).astype(np.uint8))
                 msg = Image(height=gray.shape[0], width=gray.shape[1], encoding='mono8',
@@ -306,6 +317,25 @@ class Bridge(Node):
                 msg.header.stamp = sim_time(t - dt_sim + k / fps)
                 msg.header.frame_id = f'camera_{cid}'
                 self.pub_img[cid].publish(msg)
+
+    def _publish_render_truth(self, cid: str, step: int, step_start: float, stamp):
+        """What the detector of a rendered camera should have counted in this step: vehicles
+        across the middle of each band, over the seconds the camera was not slewing."""
+        cam = self.cameras.cams[cid]
+        view = self.views.get(cid)
+        truth = view.take_truth() if view is not None else {}
+        step_s = self.sim.config.step_s
+        observed = step_s - min(step_s, max(0.0, cam.slew_until_s - step_start))
+        links = list(truth)
+        msg = CameraObservation(
+            camera_id=cid, source=CameraObservation.SOURCE_IDEAL, step=step,
+            interval_s=observed, orientation=cam.orientation, slewing=observed <= 0,
+            link_ids=links,
+            volumes=[truth[k][0] * 3600.0 / observed if observed > 0 else 0.0 for k in links],
+            speeds=[truth[k][1] for k in links], counts=[truth[k][0] for k in links])
+        msg.header.stamp = stamp
+        msg.header.frame_id = f'camera_{cid}'
+        self.pub_render_truth[cid].publish(msg)
 
     def _latency_text(self) -> str:
         if not self.latency_ms:
@@ -341,6 +371,8 @@ class Bridge(Node):
         if not res.accepted:
             self.rejected += 1
             self.get_logger().warn(f'set_tilt rejected: {res.message}')
+        elif res.slew_time_s > 0:  # a state change: the camera starts slewing now
+            self._publish_camera_state(request.camera_id, sim_time(self.sim.time_s))
         if request.camera_id in self.cameras.cams and request.step == self.sim.step:
             self.decided.add(request.camera_id)  # rejected or not, the controller has decided
             if self.published_at is not None and set(self.expected) <= self.decided:

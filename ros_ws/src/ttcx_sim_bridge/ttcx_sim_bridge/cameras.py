@@ -216,3 +216,15 @@ def closures_from_yaml(data, where: str = 'incidents') -> List[Closure]:
         out.append(Closure(start_s=start, link_id=str(item['link']), lanes=tuple(lanes),
                            duration_s=dur, incident_id=str(item.get('id', ''))))
     return out
+
+
+def camera_list(value, known: Sequence[str]) -> List[str]:
+    """Camera ids from a parameter: a list of ids, or one string of comma-separated ids, or
+    ``"all"``; ``""`` (or ``[""]``) is none. Raises ValueError naming unknown ids."""
+    if isinstance(value, str):
+        value = list(known) if value.strip() == 'all' else value.split(',')
+    ids = [str(v).strip() for v in (value or []) if str(v).strip()]
+    bad = [c for c in ids if c not in known]
+    if bad:
+        raise ValueError(f'unknown camera ids {bad} (cameras: {", ".join(known)})')
+    return list(dict.fromkeys(ids))

@@ -24,6 +24,18 @@ TOPIC_FORECAST = f'{NS}/forecast'  # ttcx_msgs/LinkForecast
 TOPIC_CAMERA_ACTIONS = f'{NS}/camera_actions'  # ttcx_msgs/CameraAction, every controller
 TOPIC_CAMERA_STATES = f'{NS}/camera_states'  # ttcx_msgs/CameraState, every camera
 TOPIC_ROUTE = f'{NS}/route'  # ttcx_msgs/RouteRecommendation
+
+
+def topic_camera_image(camera_id: str) -> str:
+    """sensor_msgs/Image: a (rendered or real) camera's frames."""
+    return f'{NS}/camera_{camera_id}/image'
+
+
+def topic_render_truth(camera_id: str) -> str:
+    """ttcx_msgs/CameraObservation: the exact crossings of a rendered camera's view per step."""
+    return f'{NS}/camera_{camera_id}/render_truth'
+
+
 SRV_SET_TILT = f'{NS}/set_tilt'  # ttcx_msgs/SetTilt
 SRV_PLAN_ROUTE = f'{NS}/plan_route'  # ttcx_msgs/PlanRoute
 SRV_INJECT_INCIDENT = f'{NS}/inject_incident'  # ttcx_msgs/InjectIncident

@@ -51,6 +51,7 @@ class TwinCameraView:
         self.ids: Dict[str, int] = {}
         self.prev_x: Dict[str, float] = {}
         self.crossed = {lid: 0 for lid, *_ in self.items}
+        self.crossed_speed = {lid: 0.0 for lid, *_ in self.items}  # sum over crossings [m/s]
         self.current: List[Tuple[Vehicle, float]] = []
 
     def _x(self, pos: float, length: float, inbound: bool) -> float:
@@ -71,6 +72,7 @@ class TwinCameraView:
                 if before is not None and (before - mid) * (x - mid) <= 0 and \
                         np.sign(x - before) == direction:
                     self.crossed[lid] += 1
+                    self.crossed_speed[lid] += float(v.getSpeed(vid))
                 if -6.0 <= x <= self.visible_m + 6.0:
                     num = self.ids.setdefault(vid, len(self.ids) + 1)
                     veh = Vehicle(num, lid, x, min(int(v.getLaneIndex(vid)), lanes - 1),
@@ -79,6 +81,15 @@ class TwinCameraView:
                     out.append((veh, direction * float(v.getSpeed(vid))))
         self.prev_x = seen
         self.current = out
+
+    def take_truth(self) -> Dict[str, Tuple[int, float]]:
+        """:return: link id -> (vehicles that crossed the middle since the last call, their mean
+        speed in m/s or NaN); the counters start again from zero."""
+        out = {lid: (n, self.crossed_speed[lid] / n if n else float('nan'))
+               for lid, n in self.crossed.items()}
+        self.crossed = dict.fromkeys(self.crossed, 0)
+        self.crossed_speed = dict.fromkeys(self.crossed_speed, 0.0)
+        return out
 
     def frames(self, n: int, dt: float, offset_s: float = 0.0):
         """``n`` frames ``dt`` apart from ``offset_s`` after the last sample (vehicles moved on,
