@@ -1,0 +1,21 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>ttcx_record</name>
+  <version>0.1.0</version>
+  <description>TTC-X recording and replay: rosbag2 (MCAP) recorder, replayer with /clock, evaluation of a recorded run.</description>
+  <maintainer email="ttcx-dev@ttcx.org">TTC-X developers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>ttcx_msgs</exec_depend>
+  <exec_depend>ttcx_sim_bridge</exec_depend>
+  <exec_depend>ttcx_controller</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>
