@@ -1,0 +1,312 @@
+"""Recording and replaying over DDS (ttcx_record): a short lockstep run of the Flatbush graph is
+recorded into a rosbag2/MCAP bag (message count per topic = what was published), evaluated from
+the bag (the monitor's own trace, array for array), and replayed into a fresh predictor, which
+gives the same fused states as the recorded one; a recorder killed with SIGKILL leaves a bag
+that recovers to a contiguous prefix of a publisher's sequence, losing at most one chunk."""
+
+import math
+import os
+from pathlib import Path
+import signal
+import sys
+import time
+
+import numpy as np
+import pytest
+import rclpy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+from conftest import LineWaiter, ROOT
+from ttcx_launch import pick_domain
+
+LAUNCH = [sys.executable, str(ROOT / 'scripts/ttcx_launch.py'), str(ROOT / 'graphs/flatbush.yaml')]
+CLI = [sys.executable, '-m', 'ttcx_record.cli']
+BEGIN, END = 420.0, 430.0
+STEPS = int(END - BEGIN)
+CAMERAS = 6
+
+
+def exe(pkg, name):
+    from ament_index_python.packages import get_package_prefix
+    return os.path.join(get_package_prefix(pkg), 'lib', pkg, name)
+
+
+def share(pkg, *parts):
+    from ament_index_python.packages import get_package_share_directory
+    return os.path.join(get_package_share_directory(pkg), *parts)
+
+
+def new_env():
+    env = dict(os.environ, ROS_DOMAIN_ID=str(pick_domain()),
+               ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1',
+               RCUTILS_LOGGING_BUFFERED_STREAM='0')
+    os.environ['ROS_DOMAIN_ID'] = env['ROS_DOMAIN_ID']  # for rclpy in this process
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    return env
+
+
+def start(cmd, env):
+    import subprocess
+    p = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                         text=True, start_new_session=True, cwd=ROOT)
+    return p, LineWaiter(p)
+
+
+def stop(procs):
+    for p in procs:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait(timeout=10)
+
+
+class Listener:
+    """rclpy in this test process: keeps what each topic carries (raw CDR or messages)."""
+
+    def __init__(self, topics, raw=True):
+        from ttcx_record import bag
+        from ttcx_record.recorder_node import message_class, rclpy_qos
+        rclpy.init()
+        self.node = rclpy.create_node('ttcx_test_listener')
+        self.got = {t: [] for t in topics}
+        for t in topics:
+            msgtype, kind = bag.TOPICS[t]
+            qos = rclpy_qos(kind)
+            if kind == 'step':  # deeper than the graph's history: a whole test run
+                qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                                 durability=DurabilityPolicy.TRANSIENT_LOCAL)
+            self.node.create_subscription(message_class(msgtype), t, self.got[t].append, qos,
+                                          raw=raw)
+
+    def spin_while(self, proc, timeout):
+        end = time.monotonic() + timeout
+        while proc.poll() is None and time.monotonic() < end:
+            rclpy.spin_once(self.node, timeout_sec=0.05)
+        for _ in range(20):
+            rclpy.spin_once(self.node, timeout_sec=0.02)
+
+    def close(self):
+        self.node.destroy_node()
+        rclpy.try_shutdown()
+
+
+@pytest.fixture(scope='module')
+def recorded(tmp_path_factory):
+    """A 10-step lockstep run (bridge, STGP predictor, 6 PiCOL controllers, route planner,
+    monitor) recorded by the recorder node; also heard by a listener in this process."""
+    from ttcx_record import bag
+    tmp = tmp_path_factory.mktemp('record')
+    env = new_env()
+    procs = []
+    listener = Listener(list(bag.TOPICS))
+    try:
+        rec, rec_out = start([exe('ttcx_record', 'recorder'), '--ros-args',
+                              '-p', f'output:={tmp / "day"}'], env)
+        procs.append(rec)
+        rec_out.wait_for('recording 9 topic(s)', timeout=30)
+        t0 = time.monotonic()
+        graph, graph_out = start(LAUNCH + ['--arg', f'begin_min={BEGIN}', '--arg',
+                                           f'end_min={END}', '--log-dir', str(tmp / 'run'),
+                                           # the monitor, the recorder and the listener
+                                           '--set', 'sumo_bridge.min_truth_subscribers=3'], env)
+        procs.append(graph)
+        listener.spin_while(graph, 150)
+        assert graph.wait(timeout=30) == 0, graph_out.text()
+        graph_s = time.monotonic() - t0
+        assert 'lockstep timeouts 0' in graph_out.text()
+        time.sleep(0.5)
+        rec.send_signal(signal.SIGINT)
+        assert rec.wait(timeout=20) == 0, rec_out.text()
+        heard = {t: len(v) for t, v in listener.got.items()}
+    finally:
+        listener.close()
+        stop(procs)
+    return {'bag': tmp / 'day', 'run': tmp / 'run', 'heard': heard, 'graph_s': graph_s,
+            'recorder_log': rec_out.text()}
+
+
+def test_a_recorded_lockstep_run_has_every_published_message(recorded):
+    from ttcx_record import bag
+    assert 'wrote' in recorded['recorder_log']
+    with bag.BagReader(recorded['bag']) as r:
+        info = r.info
+        counts = {t: n for t, (_, n) in info.topics.items()}
+        assert info.storage == 'mcap'
+        # every topic of the graph, with its type
+        assert {t: typ for t, (typ, _) in info.topics.items()} == \
+            {t: typ for t, (typ, _) in bag.TOPICS.items()}
+        steps = sorted(r.decode(raw, typ).step
+                       for _, _, raw, typ in r.messages(['/ttcx/ground_truth']))
+    print(f'bag counts {counts}; graph {recorded["graph_s"]:.1f} s')
+    assert counts == recorded['heard']  # what the graph published, as a listener heard it
+    assert steps == list(range(STEPS))
+    assert counts['/ttcx/ground_truth'] == counts['/ttcx/fused_state'] == STEPS
+    assert counts['/ttcx/observations'] == STEPS * CAMERAS
+    assert counts['/ttcx/network'] >= 1
+    assert counts['/clock'] == STEPS
+    # what a standard rosbag2 tool needs: metadata.yaml naming the MCAP file, readable by
+    # rosbags' AnyReader with nothing but the bag's own message definitions
+    meta = (recorded['bag'] / 'metadata.yaml').read_text()
+    assert 'storage_identifier: mcap' in meta and 'day.mcap' in meta
+    from rosbags.highlevel import AnyReader
+    with AnyReader([recorded['bag']]) as ar:
+        conn = [c for c in ar.connections if c.topic == '/ttcx/fused_state']
+        msgs = [ar.deserialize(raw, c.msgtype) for c, _, raw in ar.messages(connections=conn)]
+    assert [m.step for m in msgs] == list(range(STEPS))
+
+
+def test_the_evaluation_of_a_bag_is_the_monitors_trace_and_the_experiment_metrics(recorded,
+                                                                                  tmp_path):
+    import json
+    import subprocess
+    out = tmp_path / 'eval'
+    res = subprocess.run(CLI + ['evaluate', str(recorded['bag']), '--out', str(out),
+                                '--warmup-steps', '2'], capture_output=True, text=True,
+                         timeout=120)
+    assert res.returncode == 0, res.stdout + res.stderr
+    live = np.load(recorded['run'] / 'trace.npz')
+    mine = np.load(out / 'trace.npz')
+    assert sorted(live.files) == sorted(mine.files)
+    for k in live.files:
+        assert np.array_equal(live[k], mine[k], equal_nan=live[k].dtype.kind == 'f'), k
+    r = json.loads((out / 'eval.json').read_text())
+    assert r['steps'] == STEPS and r['warmup_steps'] == 2
+    assert 0 < r['network']['captured'] <= r['network']['oracle_bound'] <= 1
+    assert set(r['links']) == set(str(x) for x in live['link_ids'])
+    assert (out / 'eval.md').read_text().startswith('# Evaluation of')
+    info = subprocess.run(CLI + ['info', str(recorded['bag'])], capture_output=True, text=True,
+                          timeout=60)
+    assert info.returncode == 0 and '/ttcx/observations' in info.stdout
+
+
+def test_bad_bags_are_refused_with_one_line(tmp_path):
+    import subprocess
+    (tmp_path / 'notabag').mkdir()
+    (tmp_path / 'notabag' / 'x.txt').write_text('hello')
+    for cmd in (['evaluate', str(tmp_path / 'notabag')], ['info', str(tmp_path / 'missing')],
+                ['reindex', str(tmp_path / 'notabag')]):
+        res = subprocess.run(CLI + cmd, capture_output=True, text=True, timeout=60)
+        assert res.returncode == 2, res.stdout + res.stderr
+        assert res.stderr.startswith('error: ') and 'Traceback' not in res.stderr, res.stderr
+
+
+def test_a_replay_through_a_fresh_predictor_gives_the_recorded_fused_states(recorded):
+    from ttcx_msgs.msg import LinkForecast, LinkState
+    from ttcx_record import bag
+    with bag.BagReader(recorded['bag']) as r:
+        stamps = {t: [ts for _, ts, _, _ in r.messages([t])]
+                  for t in ('/ttcx/network', '/ttcx/observations')}
+        first, last = r.info.start_ns, r.info.end_ns
+    # skip the start-up wait of the recorded graph (the network is older: it still goes out
+    # first, being latched) and play twice as fast
+    offset = max(0.0, (stamps['/ttcx/observations'][0] - first) / 1e9 - 0.3)
+    assert stamps['/ttcx/network'][0] < first + offset * 1e9
+    rate = 2.0
+    env = new_env()
+    procs = []
+    listener = Listener(['/ttcx/fused_state', '/ttcx/forecast'], raw=False)
+    try:
+        pred, pred_out = start([exe('ttcx_predictor', 'predictor_node'), '--ros-args',
+                                '--params-file', share('ttcx_predictor', 'config',
+                                                       'predictor.yaml'),
+                                '-p', 'predictor:use_sim_time:=true',
+                                '-p', 'predictor:model_path:=flatbush_stgp'], env)
+        procs.append(pred)
+        inputs = ','.join(f"'{t}'" for t in bag.INPUT_TOPICS)
+        t0 = time.monotonic()
+        play, play_out = start([exe('ttcx_record', 'replayer'), '--ros-args',
+                                '-p', f'bag:={recorded["bag"]}', '-p', f'topics:=[{inputs}]',
+                                '-p', f'rate:={rate}', '-p', f'start_offset_s:={offset}',
+                                '-p', "wait_for_subscribers:=['/ttcx/observations']"], env)
+        procs.append(play)
+        listener.spin_while(play, 120)
+        assert play.wait(timeout=20) == 0, play_out.text()
+        replay_s = time.monotonic() - t0
+        end = time.monotonic() + 10
+        while len(listener.got['/ttcx/fused_state']) < STEPS and time.monotonic() < end:
+            rclpy.spin_once(listener.node, timeout_sec=0.05)
+        done = play_out.wait_for('replay done', timeout=1)
+        played_s = float(done.split(' messages in ')[1].split(' s')[0])
+        span_s = (last - first) / 1e9 - offset
+        assert abs(played_s - span_s / rate) < 0.25, (played_s, span_s, rate)  # the timing
+    finally:
+        listener.close()
+        stop(procs)
+    with bag.BagReader(recorded['bag']) as r:
+        want = [r.decode(raw, t) for _, _, raw, t in r.messages(['/ttcx/fused_state'])]
+        want_fc = [r.decode(raw, t) for _, _, raw, t in r.messages(['/ttcx/forecast'])]
+    got = listener.got['/ttcx/fused_state']
+    print(f'replay {replay_s:.1f} s (bag span {span_s:.2f} s played in {played_s:.2f} s at '
+          f'rate {rate}); fused states recorded {len(want)}, replayed {len(got)}')
+    assert [m.step for m in got] == [m.step for m in want] == list(range(STEPS))
+    for a, b in zip(got, want):
+        assert isinstance(a, LinkState)
+        assert list(a.link_ids) == list(b.link_ids) and a.warmup == b.warmup
+        for field in ('volumes', 'speeds', 'travel_times', 'statuses'):
+            x, y = np.asarray(getattr(a, field)), np.asarray(getattr(b, field))
+            assert np.array_equal(x, y, equal_nan=x.dtype.kind == 'f'), (a.step, field)
+    got_fc = listener.got['/ttcx/forecast']
+    assert [m.step for m in got_fc] == [m.step for m in want_fc] and want_fc
+    for a, b in zip(got_fc, want_fc):
+        assert isinstance(a, LinkForecast)
+        assert np.array_equal(np.asarray(a.volumes), np.asarray(b.volumes), equal_nan=True)
+
+
+def test_a_recorder_killed_with_sigkill_leaves_a_bag_that_recovers_a_prefix(tmp_path):
+    """A publisher's sequence counter (CameraAction.step) at ~1 kHz, recorded with 4 KiB chunks;
+    once the recorder has heard everything, SIGKILL: the recovered bag holds 0..k-1 and loses
+    at most one chunk's worth of messages."""
+    import subprocess
+    from ttcx_msgs.msg import CameraAction
+    from ttcx_record import bag
+    env = new_env()
+    chunk = 4096
+    topic = '/ttcx_test/sequence'
+    out = tmp_path / 'killed'
+    rec, rec_out = start([exe('ttcx_record', 'recorder'), '--ros-args',
+                          '-p', f'output:={out}', '-p', f"topics:=['{topic}']",
+                          '-p', f'chunk_size_bytes:={chunk}', '-p', 'flush_every_s:=0.0'], env)
+    rclpy.init()
+    node = rclpy.create_node('ttcx_test_sequence')
+    try:
+        qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.VOLATILE)
+        pub = node.create_publisher(CameraAction, topic, qos)
+        end = time.monotonic() + 30
+        while pub.get_subscription_count() == 0:  # the recorder discovers the topic's type
+            assert time.monotonic() < end and rec.poll() is None, rec_out.text()
+            rclpy.spin_once(node, timeout_sec=0.05)
+        rec_out.wait_for(f'recording {topic}', timeout=10)
+        n = 1500
+        sample = None
+        t0 = time.monotonic()
+        for seq in range(n):
+            msg = CameraAction(camera_id='1', step=seq, orientation=seq % 4,
+                               covered_link_ids=['2-1', '3-1'], probabilities=[0.25] * 4,
+                               policy='sequence')
+            pub.publish(msg)
+            sample = sample or msg
+            if seq % 10 == 9:
+                time.sleep(0.01)
+        pub_s = time.monotonic() - t0
+        time.sleep(1.5)  # the recorder has heard everything: what is lost is its pending chunk
+        os.killpg(rec.pid, signal.SIGKILL)
+        rec.wait(timeout=10)
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+        stop([rec])
+    from rclpy.serialization import serialize_message
+    record_bytes = len(serialize_message(sample)) + 31  # MCAP message record overhead
+    per_chunk = math.ceil(chunk / record_bytes) + 1
+    with pytest.raises(bag.BagError, match='reindex'):
+        bag.BagReader(out)
+    res = subprocess.run(CLI + ['reindex', str(out)], capture_output=True, text=True, timeout=60)
+    assert res.returncode == 0, res.stdout + res.stderr
+    with bag.BagReader(out) as r:
+        seqs = [r.decode(raw, t).step for _, _, raw, t in r.messages([topic])]
+    lost = n - len(seqs)
+    print(f'published {n} in {pub_s:.2f} s; recovered {len(seqs)}, lost {lost} '
+          f'(one chunk holds {per_chunk}); {res.stdout.strip().splitlines()[0]}')
+    assert seqs == list(range(len(seqs)))  # a contiguous prefix, nothing reordered or doubled
+    assert 0 <= lost <= per_chunk
+    assert len(seqs) > 0 and Path(out, 'unfinished').is_dir()
