@@ -19,19 +19,21 @@ from ttcx_sim_bridge import ros_io
 
 from . import bag
 
-QOS_DEFAULT = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.VOLATILE)
+# the recorder's queue for a volatile topic, deep enough for a burst (the graph's own streams are
+# transient local, depth 200: what the writer's history holds reaches a late reader)
+RECORD_DEPTH = 1000
 
 
-def rclpy_qos(kind: str, best_effort: bool = False) -> QoSProfile:
+def rclpy_qos(kind: str, best_effort: bool = False, depth: int = 0) -> QoSProfile:
+    """The rclpy profile of a QoS kind (``ttcx_record.bag``); ``depth`` > 0 deepens a volatile
+    one (a transient-local reader gets what the writer's history holds either way)."""
     if kind == 'latched':
         return ros_io.QOS_LATCHED
     if kind == 'step':
         return ros_io.QOS_STEP
-    if best_effort:
-        return QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT,
-                          durability=DurabilityPolicy.VOLATILE)
-    return QOS_DEFAULT
+    return QoSProfile(depth=depth or 100, durability=DurabilityPolicy.VOLATILE,
+                      reliability=ReliabilityPolicy.BEST_EFFORT if best_effort
+                      else ReliabilityPolicy.RELIABLE)
 
 
 def message_class(msgtype: str):
@@ -101,7 +103,7 @@ class Recorder(Node):
             self.get_logger().error(f'not recording {topic}: {e}')
             return
         self.create_subscription(cls, topic, lambda raw, t=topic: self.on_message(t, raw),
-                                 rclpy_qos(kind, best_effort), raw=True)
+                                 rclpy_qos(kind, best_effort, RECORD_DEPTH), raw=True)
 
     def discover(self):
         names = dict(self.get_topic_names_and_types())
