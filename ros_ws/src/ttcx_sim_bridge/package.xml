@@ -3,7 +3,7 @@
 <package format="3">
   <name>ttcx_sim_bridge</name>
   <version>0.1.0</version>
-  <description>TTC-X simulator bridge: scenario networks, the network server and the SUMO digital twin.</description>
+  <description>TTC-X simulator bridge: scenario networks, the network server, the SUMO digital twin and the ONVIF adapter for real cameras.</description>
   <maintainer email="ttcx-dev@ttcx.org">TTC-X developers</maintainer>
   <license>Apache-2.0</license>
 
@@ -14,6 +14,8 @@
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <!-- onvif-zeep (PyPI; requirements/stack.txt): the ONVIF client of onvif_adapter -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -30,14 +30,15 @@ setup(
     zip_safe=True,
     maintainer='TTC-X developers',
     maintainer_email='ttcx-dev@ttcx.org',
-    description=('TTC-X simulator bridge: scenario networks, the network server and the SUMO '
-                 'digital twin.'),
+    description=('TTC-X simulator bridge: scenario networks, the network server, the SUMO '
+                 'digital twin and the ONVIF adapter for real cameras.'),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
             'network_node = ttcx_sim_bridge.network_node:main',
             'sumo_bridge = ttcx_sim_bridge.bridge_node:main',
             'monitor = ttcx_sim_bridge.monitor_node:main',
+            'onvif_adapter = ttcx_sim_bridge.onvif_node:main',
         ],
     },
 )
