@@ -93,6 +93,7 @@ class OnvifEndpoint:
                 pass
 
         self.server = ThreadingHTTPServer(('127.0.0.1', port), Handler)
+        self._port = self.server.server_address[1]
         self.server.daemon_threads = True
         threading.Thread(target=self.server.serve_forever, daemon=True,
                          name='onvif-endpoint').start()
@@ -100,7 +101,7 @@ class OnvifEndpoint:
 
     @property
     def port(self) -> int:
-        return self.server.server_address[1]
+        return self._port
 
     @property
     def url(self) -> str:

@@ -51,7 +51,8 @@ def test_cameras_file_is_validated(net, tmp_path):
             {'cameras': {'1': dict(CAM, presets=['1', '2', '3'])}}), net)
     secret = tmp_path / 'pw'
     secret.write_text('s3cret\n')
-    c = cameras_from_dict({'cameras': {'1': dict(CAM, password_env='', password_file=str(secret))}})
+    own = dict(CAM, password_env='', password_file=str(secret))
+    c = cameras_from_dict({'cameras': {'1': own}})
     assert c['1'].password() == 's3cret'
     with pytest.raises(ConfigError, match='TTCX_TEST_PW.*not set'):
         cameras_from_dict({'cameras': {'1': CAM}})['1'].password()
@@ -211,7 +212,9 @@ def test_a_silent_goto_is_a_timeout_and_bad_credentials_take_the_camera_down(rig
     assert cam.state == DOWN and 'credentials' in cam.reason
     assert all('hunter2' not in text for _, text in logs)
     fake.password = 'hunter2'
-    run_until(cam, clock, 20.0)
+    run_until(cam, clock, 40.0)
+    assert cam.state == DOWN  # refused credentials: probed again after refused_retry_s (30 s)
+    run_until(cam, clock, 47.0)
     assert cam.state == READY
 
 

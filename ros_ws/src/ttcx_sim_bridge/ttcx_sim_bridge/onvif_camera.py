@@ -251,7 +251,8 @@ class Timing:
     poll_s: float = 0.2  # status polling while a move runs [s]
     heartbeat_s: float = 1.0  # status polling while holding an orientation [s]
     down_after_s: float = 3.0  # no answer for this long: the camera is down [s]
-    retry_s: float = 5.0  # a down camera is probed again this often [s]
+    retry_s: float = 5.0  # a camera that stopped answering is probed again this often [s]
+    refused_retry_s: float = 30.0  # one that refused the credentials or lacks a preset [s]
 
 
 @dataclass(frozen=True)
@@ -398,15 +399,17 @@ class OnvifCamera:
             self._down(now, f'{e.kind}: {e}')
 
     def _down(self, now: float, reason: str):
+        refused = reason.startswith(('auth:', 'refused:', 'config:', 'unsupported:'))
+        retry = self.timing.refused_retry_s if refused else self.timing.retry_s
         if self.state != DOWN or reason != self.reason:
             self.log('error', f'camera {self.config.camera_id} ({self.config.address}) is down: '
                               f'{reason}; its links are unobserved; probing again every '
-                              f'{self.timing.retry_s} s')
+                              f'{retry} s')
         if self.state != DOWN:
             self.counters['down_events'] += 1
         self.state, self.reason, self.move = DOWN, reason, None
         self.client = None
-        self.next_poll_s = now + self.timing.retry_s
+        self.next_poll_s = now + retry
 
     def _probe(self, now: float):
         cid = self.config.camera_id

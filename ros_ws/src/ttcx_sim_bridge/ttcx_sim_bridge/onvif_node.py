@@ -31,9 +31,11 @@ from ttcx_msgs.srv import SetTilt
 
 from . import ros_io
 from .cameras import UNKNOWN_CAMERA
+from .network_msgs import network_from_msg
 from .onvif_camera import (check_against_network, ConfigError, DOWN, FAULT, load_cameras_file,
                            OnvifCamera, READY, SLEWING, Timing)
 
+EXIT = {'code': 0}  # set by a fatal error inside a callback
 STATES = {READY: CameraState.STATE_READY, SLEWING: CameraState.STATE_SLEWING,
           DOWN: CameraState.STATE_DOWN, FAULT: CameraState.STATE_DOWN}
 
@@ -57,7 +59,10 @@ class OnvifAdapter(Node):
         d('poll_s', 0.2, _seconds('status polling period while a camera moves [s]'))
         d('heartbeat_s', 1.0, _seconds('status polling period while a camera holds [s]'))
         d('down_after_s', 3.0, _seconds('no answer for this long: the camera is down [s]'))
-        d('retry_s', 5.0, _seconds('a down camera is probed again this often [s]'))
+        d('retry_s', 5.0, _seconds('a camera that stopped answering is probed again this '
+                                   'often [s]'))
+        d('refused_retry_s', 30.0, _seconds('a camera that refused the credentials or lacks a '
+                                            'configured preset is probed again this often [s]'))
         d('state_period_s', 1.0, _seconds('CameraState republished this often [s]'))
         d('diagnostics_period_s', 1.0, _seconds('/diagnostics published this often [s]'))
         d('initial_orientation', 0, ParameterDescriptor(
@@ -75,7 +80,8 @@ class OnvifAdapter(Node):
             self._fatal(str(e))
         self.timing = Timing(poll_s=float(g('poll_s')), heartbeat_s=float(g('heartbeat_s')),
                              down_after_s=float(g('down_after_s')),
-                             retry_s=float(g('retry_s')))
+                             retry_s=float(g('retry_s')),
+                             refused_retry_s=float(g('refused_retry_s')))
         self.cams = {}
         self.published = {}  # camera -> last published (state, orientation)
         self.rejected_unknown = 0
@@ -97,17 +103,31 @@ class OnvifAdapter(Node):
         self.get_logger().fatal(text)
         raise SystemExit(2)
 
+    def _fatal_in_callback(self, text: str):
+        """Stop with exit code 2 from an executor thread (a SystemExit raised there would only
+        end that thread)."""
+        self.get_logger().fatal(text)
+        EXIT['code'] = 2
+        self.context.try_shutdown()
+
     def _log(self, level: str, text: str):
-        getattr(self.get_logger(), {'warn': 'warning'}.get(level, level))(text)
+        # one call site per severity: rclpy refuses a call site whose severity changes
+        if level == 'error':
+            self.get_logger().error(text)
+        elif level == 'warn':
+            self.get_logger().warning(text)
+        else:
+            self.get_logger().info(text)
 
     def on_network(self, msg: NetworkDescription):
         if self.cams:
             return
-        net = ros_io.network_or_exit(self, msg)
         try:
+            net = network_from_msg(msg)
             check_against_network(self.configs, net)
-        except ConfigError as e:
-            self._fatal(str(e))
+        except ValueError as e:  # ConfigError included
+            self._fatal_in_callback(str(e))
+            return
         from .onvif_client import make_client
         k0 = int(self.get_parameter('initial_orientation').value)
         for cid, cfg in self.configs.items():
@@ -193,4 +213,5 @@ class OnvifAdapter(Node):
 
 
 def main(args=None):
-    sys.exit(ros_io.run(OnvifAdapter, args, threads=4))
+    code = ros_io.run(OnvifAdapter, args, threads=4)
+    sys.exit(code or EXIT['code'])
