@@ -2,10 +2,12 @@
 onvif-zeep): a preset move reported done when the camera says IDLE, an unknown preset refused,
 a slow move hitting its timeout, a camera going silent and coming back, bad credentials — all
 over DDS through the set-tilt service, /ttcx/camera_states and /diagnostics; passwords never
-appear in the logs; a bad cameras file stops the node with exit code 2."""
+appear in the logs; a bad cameras file stops the node with exit code 2; graphs/onvif.yaml moves a
+camera from its controller."""
 
 import os
 import signal
+import sys
 import time
 
 import pytest
@@ -17,6 +19,7 @@ from ttcx_sim_bridge import ros_io
 from ttcx_sim_bridge.network import load_network
 from ttcx_sim_bridge.network_msgs import network_to_msg
 
+from conftest import ROOT
 from helpers.onvif_endpoint import OnvifEndpoint
 
 PASSWORD, WRONG = 'c0rrect-h0rse', 'wr0ng-batt3ry'
@@ -242,3 +245,30 @@ def test_a_bad_cameras_file_stops_the_adapter(spawn, same_domain, tmp_path, chan
     finally:
         if graph is not None:
             graph.close()
+
+
+def test_the_onvif_graph_moves_a_camera_from_its_controller(spawn, ros_env, tmp_path):
+    """graphs/onvif.yaml: network server, adapter and a round-robin controller on a timer move
+    the local endpoint's head through its presets."""
+    ep = OnvifEndpoint(password=PASSWORD, move_s=0.2,
+                       presets={'1': 'north', '2': 'west', '3': 'south', '4': 'east'}).start()
+    try:
+        path = tmp_path / 'cameras.yaml'
+        path.write_text('cameras:\n  "1":\n'
+                        f'    address: 127.0.0.1:{ep.port}\n    username: ttcx\n'
+                        '    password_env: TTCX_ONVIF_PASSWORD\n    profile: Profile_1\n'
+                        '    presets: ["1", "2", "3", "4"]\n')
+        env = dict(ros_env, TTCX_ONVIF_PASSWORD=PASSWORD)
+        proc, out = spawn([sys.executable, str(ROOT / 'scripts/ttcx_launch.py'),
+                           str(ROOT / 'graphs/onvif.yaml'), '--cameras', '1',
+                           '--only', 'network,onvif_adapter,controller_1',
+                           '--arg', f'cameras_file={path}', '--arg', 'policy=round_robin',
+                           '--arg', 'step_s=1.0', '--arg', 'dwell_steps=1',
+                           '--set', 'onvif_adapter.poll_s=0.05', '--duration', '9',
+                           '--log-dir', str(tmp_path / 'run')], env)
+        assert proc.wait(timeout=60) == 0, out.text()
+        assert len(ep.goto) >= 4 and set(ep.goto) == {'1', '2', '3', '4'}, (ep.goto, out.text())
+        logs = ''.join(p.read_text() for p in (tmp_path / 'run' / 'logs').glob('*.log'))
+        assert 'at orientation 1' in logs and PASSWORD not in logs + out.text()
+    finally:
+        ep.stop()

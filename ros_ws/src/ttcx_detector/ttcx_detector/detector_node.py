@@ -5,7 +5,7 @@ publishes one CameraObservation (source VISION) per ``interval_s`` of video time
 
 The orientation and slewing come from the camera's CameraState (/ttcx/camera_states); a new
 orientation switches to its preset (lines, calibration) and re-learns the background; nothing is
-counted while slewing. A video file ends with a last, partial observation. The pipeline is
+counted while slewing or down. A video file ends with a last, partial observation. The pipeline is
 ``ttcx_detector.pipeline`` (MOG2 + ByteTrack + line counting + homography speeds).
 """
 
@@ -148,7 +148,8 @@ class Detector(Node):
     def on_state(self, msg: CameraState):
         if msg.camera_id != self.camera_id or self.counter is None:
             return
-        self.slewing = msg.state == CameraState.STATE_SLEWING
+        # slewing, or down (a real camera not answering, a move that failed): nothing counted
+        self.slewing = msg.state != CameraState.STATE_READY
         if not self.counter.set_orientation(msg.orientation):
             self._log_once(f'no preset for orientation {msg.orientation}: not counting')
 

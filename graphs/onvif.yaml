@@ -1,0 +1,41 @@
+# TTC-X on real pan-tilt cameras: the network server, the ONVIF adapter (one GotoPreset per
+# set-tilt, see README "Real cameras (ONVIF)"), the predictor and one controller per camera on a
+# wall-clock timer (no simulator, no lockstep). Passwords come from the environment variables
+# (or files) that the cameras file names; export them before starting:
+#   TTCX_ONVIF_PASSWORD=... ./ttcx launch graphs/onvif.yaml --arg cameras_file=/etc/ttcx/cameras.yaml
+# The detectors (one per camera, reading the camera's RTSP stream) are started beside it.
+name: onvif
+description: real PTZ cameras over ONVIF, controllers on a timer
+args:
+  scenario: flatbush   # network the cameras belong to (shipped name or network YAML path)
+  cameras_file: ""     # the adapter's cameras file (address, user, password_env, presets)
+  policy: picol        # picol | static | round_robin | uniform | greedy
+  task: network        # picol/greedy loss: network | route | link
+  step_s: 0.0          # control period [s]; 0 = the network's step
+  dwell_steps: 5       # round_robin: steps per orientation
+cameras: ["1", "2", "3", "4", "5", "6"]
+nodes:
+  - name: network
+    package: ttcx_sim_bridge
+    executable: network_node
+    params: [ttcx_sim_bridge/network.yaml]
+    parameters: {scenario: "${scenario}"}
+    required: true
+  - name: onvif_adapter
+    package: ttcx_sim_bridge
+    executable: onvif_adapter
+    params: [ttcx_sim_bridge/onvif_adapter.yaml]
+    parameters: {cameras_file: "${cameras_file}"}
+    required: true     # a bad cameras file stops the graph (exit 2) with the reason
+  - name: predictor
+    package: ttcx_predictor
+    executable: predictor_node
+    params: [ttcx_predictor/predictor.yaml]
+  - name: controller_${camera}
+    per_camera: true
+    package: ttcx_controller
+    executable: controller_node
+    params: [ttcx_controller/controller.yaml]
+    parameters: {camera_id: "${camera}", policy: "${policy}", task: "${task}",
+                 trigger: timer, step_s: "${step_s}", dwell_steps: "${dwell_steps}",
+                 policy_file: "${run_dir}/policies/"}
