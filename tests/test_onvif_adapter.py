@@ -272,3 +272,51 @@ def test_the_onvif_graph_moves_a_camera_from_its_controller(spawn, ros_env, tmp_
         assert 'at orientation 1' in logs and PASSWORD not in logs + out.text()
     finally:
         ep.stop()
+
+
+def test_the_onvif_client_names_each_failure_without_the_password(monkeypatch):
+    """onvif-zeep against the endpoint, in this process: what the camera says and what goes
+    wrong on the wire become the core's CameraError kinds; a refused GotoPreset is a result."""
+    from ttcx_sim_bridge.onvif_camera import CameraError, cameras_from_dict, OnvifCamera
+    from ttcx_sim_bridge.onvif_client import make_client
+    ep = OnvifEndpoint(password=PASSWORD, presets={'1': 'a', '2': 'b', '3': 'c', '4': 'd'},
+                       move_s=0.2)
+    ep.start()
+    monkeypatch.setenv('TTCX_TEST_ONVIF_PW', PASSWORD)
+    cfg = cameras_from_dict({'cameras': {'1': {
+        'address': f'127.0.0.1:{ep.port}', 'username': 'ttcx', 'profile': 'Profile_1',
+        'password_env': 'TTCX_TEST_ONVIF_PW', 'presets': ['1', '2', '3', '4'],
+        'request_timeout_s': 0.5}}})['1']
+    try:
+        client = make_client(cfg, PASSWORD)
+        caps = client.probe()
+        assert caps.profiles == {'Profile_1': True} and caps.stream_uri.startswith('rtsp://')
+        assert caps.presets == {'1': 'a', '2': 'b', '3': 'c', '4': 'd'}
+        client.goto_preset('3')
+        assert ep.goto == ['3'] and client.move_status() == 'MOVING'
+        with pytest.raises(CameraError) as e:
+            client.goto_preset('9')
+        assert (e.value.kind, e.value.code) == ('fault', 'NoToken')
+        # the camera lost a preset after the probe: that orientation's command is refused
+        cam = OnvifCamera(cfg, load_network('flatbush').camera('1'), make_client)
+        cam.poll(0.0)
+        time.sleep(0.25)
+        cam.poll(1.0)
+        assert cam.snapshot(1.0).state == 'ready'
+        del ep.presets['2']
+        r = cam.set_tilt(1, 100.0)
+        assert r.result == SetTilt.Response.RESULT_UNKNOWN_ORIENTATION and 'NoToken' in r.message
+        ep.silent = True
+        with pytest.raises(CameraError) as e:
+            client.move_status()
+        assert e.value.kind == 'timeout'
+        ep.silent = False
+        with pytest.raises(CameraError) as e:
+            make_client(cfg, WRONG)
+        assert e.value.kind == 'auth' and WRONG not in str(e.value)
+        ep.stop()
+        with pytest.raises(CameraError) as e:
+            client.move_status()
+        assert e.value.kind == 'unreachable' and PASSWORD not in str(e.value)
+    finally:
+        ep.stop()

@@ -44,9 +44,11 @@ def envelope(body: str) -> bytes:
             '</s:Body></s:Envelope>').encode()
 
 
-def fault(code: str, subcode: str, reason: str) -> bytes:
-    return envelope(f'<s:Fault><s:Code><s:Value>s:{code}</s:Value><s:Subcode>'
-                    f'<s:Value>{subcode}</s:Value></s:Subcode></s:Code><s:Reason>'
+def fault(code: str, subcodes: str, reason: str) -> bytes:
+    """A SOAP 1.2 fault; ``subcodes`` nest, e.g. 'ter:InvalidArgVal ter:NoToken'."""
+    nested = ''.join(f'<s:Subcode><s:Value>{c}</s:Value>' for c in subcodes.split()) + \
+        '</s:Subcode>' * len(subcodes.split())
+    return envelope(f'<s:Fault><s:Code><s:Value>s:{code}</s:Value>{nested}</s:Code><s:Reason>'
                     f'<s:Text xml:lang="en">{reason}</s:Text></s:Reason></s:Fault>')
 
 
@@ -147,8 +149,9 @@ class OnvifEndpoint:
                                   f'{name} not supported')
             try:
                 return 200, envelope(handler(op))
-            except KeyError as e:
-                return 400, fault('Sender', 'ter:InvalidArgVal', f'{e.args[0]}')
+            except KeyError as e:  # 'ter:NoToken what'
+                sub, _, what = e.args[0].partition(' ')
+                return 400, fault('Sender', f'ter:InvalidArgVal {sub}', f'{sub[4:]}: {what}')
 
     def _profile(self, op):
         token = op.findtext('trt:ProfileToken', None, NS) or op.findtext('tptz:ProfileToken',
