@@ -213,5 +213,6 @@ class OnvifAdapter(Node):
 
 
 def main(args=None):
-    code = ros_io.run(OnvifAdapter, args, threads=4)
+    # a silent camera's poll holds a thread for up to its request timeout: room for several
+    code = ros_io.run(OnvifAdapter, args, threads=8)
     sys.exit(code or EXIT['code'])
