@@ -147,7 +147,8 @@ import importlib, sys
 bad = []
 for m in ('rclpy', 'ttcx_msgs.msg', 'ttcx_msgs.srv', 'ttcx_sim_bridge.network_node',
           'ttcx_predictor.predictor_node', 'ttcx_controller.controller_node',
-          'ttcx_detector.detector_node', 'numpy', 'yaml', 'torch', 'libsumo', 'cv2'):
+          'ttcx_detector.detector_node', 'ttcx_record.recorder_node', 'ttcx_sim_bridge.onvif_node',
+          'numpy', 'yaml', 'torch', 'libsumo', 'cv2', 'onvif'):
     try:
         importlib.import_module(m)
     except Exception as e:  # noqa: BLE001 - report every failure

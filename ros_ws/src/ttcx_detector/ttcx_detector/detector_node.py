@@ -5,7 +5,7 @@ publishes one CameraObservation (source VISION) per ``interval_s`` of video time
 
 The orientation and slewing come from the camera's CameraState (/ttcx/camera_states); a new
 orientation switches to its preset (lines, calibration) and re-learns the background; nothing is
-counted while slewing. A video file ends with a last, partial observation. The pipeline is
+counted while slewing or down. A video file ends with a last, partial observation. The pipeline is
 ``ttcx_detector.pipeline`` (a ``ttcx_detector.backends`` detector, MOG2 by default or YOLO on a
 local weights file, + ByteTrack + line counting + homography speeds); ``debug_image`` publishes
 what it saw, annotated.
