@@ -345,7 +345,8 @@ class Launcher:
     def start(self, proc: Proc):
         cmd = self.command(proc.spec)
         log = open(self.run_dir / 'logs' / f'{proc.spec.name}.log', 'ab')
-        proc.popen = subprocess.Popen(cmd, env=self.env, stdout=subprocess.PIPE,
+        env = dict(self.env, TTCX_RESPAWN_COUNT=str(proc.respawns))  # for its /diagnostics
+        proc.popen = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE,
                                       stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
                                       start_new_session=True)
         proc.started = time.monotonic()

@@ -7,10 +7,14 @@ state of step t arrives; PiCOL and greedy also need the other cameras' step-t ac
 (/ttcx/camera_actions) and wait up to ``peer_timeout_s`` for them (a peer still missing then is
 taken at its last known orientation, counted and logged).
 
-Bad input is refused with a logged reason and a counter and the controller keeps its last good
-policy: a fused state with unknown links, wrong array lengths or NaN where a value is claimed;
-another camera's action for an orientation it does not have; a policy file that does not parse
-or belongs to another camera, network, policy or task (then it starts fresh).
+Bad input is refused with a logged reason and a counter (``/diagnostics``) and the controller
+keeps its last good policy: a fused state with unknown links, wrong array lengths or NaN where a
+value is claimed (``ttcx_sim_bridge.validate``); another camera's action that the same module
+refuses (unknown camera, an orientation it does not have, ...) or an action in this camera's name
+that it did not send; a policy file that does not parse or belongs to another camera, network,
+policy or task (then it starts fresh). A refused message changes nothing, with one exception
+that keeps the lockstep going: when the fused state this camera waits for is refused and no good
+one of that step arrives within ``peer_timeout_s``, it decides the step without an update.
 
 The node only converts messages; the policies are ``ttcx_controller.picol`` and
 ``ttcx_controller.baselines``, the policy file ``ttcx_controller.persist``.
@@ -22,12 +26,12 @@ from pathlib import Path
 import sys
 import time
 
-import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from ttcx_msgs.msg import CameraAction, LinkState, NetworkDescription
 from ttcx_msgs.srv import SetTilt
-from ttcx_sim_bridge import ros_io
+from ttcx_sim_bridge import ros_io, validate
+from ttcx_sim_bridge.health import NodeHealth
 from ttcx_sim_bridge.network_msgs import in_network_order, network_from_msg
 
 from . import persist
@@ -37,14 +41,10 @@ from .picol import coverage, Feedback, make_loss, orientation_masks, TASKS
 
 def check_state(msg: LinkState, index) -> str:
     """'' when the fused state is usable, else why not."""
-    try:
-        in_network_order(msg.link_ids, index, msg.volumes, msg.travel_times, msg.statuses)
-    except ValueError as e:
-        return str(e)
-    for v, s in zip(msg.volumes, msg.statuses):
-        if s != LinkState.STATUS_UNKNOWN and not (np.isfinite(v) and v >= 0):
-            return 'non-finite or negative volume on a link with a value'
-    return ''
+    why = validate.link_state_cause(msg, index, ground_truth=False)
+    if why == 'non-finite or negative volume':
+        why += ' on a link with a value'
+    return why
 
 
 class Controller(Node):
@@ -94,7 +94,12 @@ class Controller(Node):
         self.step = 0
         self.rejected = 0
         self.refused = Counter()  # bad input by cause
-        self.logged = set()
+        self.sent = {}  # step -> orientation of this camera's own recent actions
+        self.health = NodeHealth(self, extra=lambda: {
+            'camera_id': self.camera_id, 'policy': self.policy_name, 'step': self.step,
+            'peer_timeouts': self.peer_timeouts, 'set_tilt_rejected': self.rejected})
+        for name in ('network', 'fused_state', 'camera_actions'):
+            self.health.input(name)
         self.peer_timeouts = 0
         self.peer_actions = {}  # step -> {camera: orientation}
         self.last_known = {}  # camera -> (step, orientation) of its latest action heard
@@ -113,12 +118,12 @@ class Controller(Node):
 
     def _refuse(self, cause: str, detail: str = ''):
         self.refused[cause] += 1
-        if cause not in self.logged:  # once per cause; the counter keeps the rest
-            self.logged.add(cause)
+        if self.health.core.reject(cause):  # once per cause; the counter keeps the rest
             self.get_logger().warn(f'camera {self.camera_id}: refused {cause}{detail} (further '
                                    'ones are only counted)')
 
     def on_network(self, msg: NetworkDescription):
+        self.health.heard('network')
         if self.policy is not None:
             return
         g = lambda name: self.get_parameter(name).value  # noqa: E731
@@ -184,18 +189,24 @@ class Controller(Node):
                            orientation_masks(self.net, self.camera_id), loss)
 
     # -- inputs -----------------------------------------------------------------------------
+    _ACTION_CAUSES = {'unknown camera': 'action from an unknown camera',
+                      'orientation out of range': 'action naming an orientation its camera '
+                                                  'does not have'}
+
     def on_action(self, msg: CameraAction):
+        self.health.heard('camera_actions')
         if msg.camera_id == self.camera_id:
+            if self.sent.get(msg.step) != msg.orientation or validate.action_cause(msg, self.net):
+                self._refuse('action in the name of this camera that it did not send',
+                             f' (step {msg.step}, orientation {msg.orientation})')
             return
-        try:
-            cam = self.net.camera(msg.camera_id)
-        except KeyError:
-            self._refuse('action from an unknown camera', f' {msg.camera_id!r}')
-            return
-        if not 0 <= msg.orientation < cam.num_orientations:
-            self._refuse('action naming an orientation its camera does not have',
-                         f' (camera {msg.camera_id}: {msg.orientation}, has '
-                         f'0..{cam.num_orientations - 1})')
+        why = validate.action_cause(msg, self.net)
+        if why:
+            detail = f' {msg.camera_id!r}'
+            if why == 'orientation out of range':
+                n = self.net.camera(msg.camera_id).num_orientations
+                detail = (f' (camera {msg.camera_id}: {msg.orientation}, has 0..{n - 1})')
+            self._refuse(self._ACTION_CAUSES.get(why, f'action: {why}'), detail)
             return
         self.peer_actions.setdefault(msg.step, {})[msg.camera_id] = int(msg.orientation)
         if msg.step >= self.last_known.get(msg.camera_id, (-1, 0))[0]:
@@ -210,6 +221,7 @@ class Controller(Node):
         self.step += 1
 
     def on_fused_timer(self, msg: LinkState):
+        self.health.heard('fused_state')
         if self._usable(msg):
             self.latest = msg
 
@@ -221,15 +233,24 @@ class Controller(Node):
         return not why
 
     def on_fused(self, msg: LinkState):
-        if msg.step + 1 < self.step or (self.waiting and self.waiting[0] >= msg.step + 1):
-            return  # an old or repeated state
-        if self.waiting is not None:  # a newer state arrived: decide the pending step now
-            self.try_decide(force=True)
+        self.health.heard('fused_state')
         if not self._usable(msg):
-            self.waiting = (msg.step + 1, None, 0.0)
-        else:
-            self.waiting = (msg.step + 1, msg, time.monotonic()
-                            + self.get_parameter('peer_timeout_s').value)
+            # refused: no effect, except that the state this camera waits for (step
+            # self.step) is decided without an update if no good one comes within the timeout
+            if msg.step == self.step and self.waiting is None:
+                self.waiting = (msg.step + 1, None, time.monotonic()
+                                + self.get_parameter('peer_timeout_s').value)
+            return
+        # the good state of the step a refused one stood in for replaces it
+        replaces = self.waiting is not None and self.waiting[1] is None and \
+            self.waiting[0] == msg.step + 1
+        if msg.step + 1 < self.step or (self.waiting and self.waiting[0] >= msg.step + 1
+                                        and not replaces):
+            return  # an old or repeated state
+        if self.waiting is not None and not replaces:  # a newer state arrived: decide the
+            self.try_decide(force=True)                 # pending step now
+        self.waiting = (msg.step + 1, msg, time.monotonic()
+                        + self.get_parameter('peer_timeout_s').value)
         self.try_decide()
 
     # -- deciding ---------------------------------------------------------------------------
@@ -238,6 +259,8 @@ class Controller(Node):
             return
         step, msg, deadline = self.waiting
         if msg is None:
+            if not force and time.monotonic() < deadline:
+                return
             self.waiting = None
             self.decide(step, None)
             return
@@ -281,6 +304,8 @@ class Controller(Node):
                            covered_link_ids=links, probabilities=[float(p) for p in probs],
                            policy=self.policy_name)
         msg.header.stamp = self.get_clock().now().to_msg()
+        self.sent[step] = k
+        self.sent = {s: o for s, o in self.sent.items() if s > step - 10}
         self.pub.publish(msg)
         self.queued = SetTilt.Request(camera_id=self.camera_id, orientation=k, step=step,
                                       probabilities=msg.probabilities)

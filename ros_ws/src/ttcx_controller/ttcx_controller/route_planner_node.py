@@ -19,7 +19,8 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from ttcx_msgs.msg import LinkState, NetworkDescription, RouteRecommendation
 from ttcx_msgs.srv import PlanRoute
-from ttcx_sim_bridge import ros_io
+from ttcx_sim_bridge import ros_io, validate
+from ttcx_sim_bridge.health import NodeHealth
 from ttcx_sim_bridge.network_msgs import in_network_order
 
 from .routing import RoutePlanner, Trip
@@ -28,9 +29,15 @@ from .routing import RoutePlanner, Trip
 def travel_times(msg: LinkState, index, allow_inf: bool = False) -> np.ndarray:
     """[links] in network order; raises ValueError naming what is wrong (+inf, a closed link, is
     allowed in the ground truth only)."""
+    why = validate.step_cause(msg.step) or validate.stamp_cause(msg.header.stamp)
+    if why:
+        raise ValueError(why)
     tt, = in_network_order(msg.link_ids, index, msg.travel_times)
     if np.any(np.isnan(tt)) or np.any(tt < 0) or (not allow_inf and np.any(np.isinf(tt))):
         raise ValueError('NaN, infinite or negative travel time')
+    why = validate.link_state_cause(msg, index, ground_truth=allow_inf)
+    if why:
+        raise ValueError(why)
     return tt
 
 
@@ -50,10 +57,14 @@ class RoutePlannerNode(Node):
         self.truth = {}  # step -> ground-truth travel times (trip mode in simulation)
         self.fused = {}  # step -> (end of step [s], estimated travel times)
         self.trip = None
+        self.health = NodeHealth(self, extra=lambda: {'step': self.step})
+        for name in ('network', 'fused_state', 'ground_truth', 'plan_route'):
+            self.health.input(name)
         self.create_subscription(NetworkDescription, ros_io.TOPIC_NETWORK, self.on_network,
                                  ros_io.QOS_LATCHED)
 
     def on_network(self, msg: NetworkDescription):
+        self.health.heard('network')
         if self.net is not None:
             return
         self.net = ros_io.network_or_exit(self, msg)
@@ -81,25 +92,33 @@ class RoutePlannerNode(Node):
             + (f'; trip {o} -> {dst} from minute {self.get_parameter("trip_start_min").value}'
                if self.trip else ''))
 
-    def _refuse(self, cause: str):
-        first = cause not in self.refused
+    def _refuse(self, cause: str, detail: str = ''):
+        """``cause``: a fixed phrase (the counter's key), ``detail``: this message's specifics."""
         self.refused[cause] += 1
-        if first:
-            self.get_logger().warn(f'refused a link state: {cause} (further ones counted)')
+        if self.health.core.reject(cause):
+            self.get_logger().warn(f'refused a link state: {cause}{detail} (further ones '
+                                   'counted)')
+
+    @staticmethod
+    def _cause(e: ValueError) -> str:
+        text = str(e)
+        return 'unknown links' if text.startswith('unknown links') else text
 
     def on_truth(self, msg: LinkState):
+        self.health.heard('ground_truth')
         try:
             self.truth[msg.step] = travel_times(msg, self.index, allow_inf=True)
         except ValueError as e:
-            self._refuse(f'ground truth: {e}')
+            self._refuse(f'ground truth: {self._cause(e)}', f' ({e})')
             return
         self.advance_trip()
 
     def on_fused(self, msg: LinkState):
+        self.health.heard('fused_state')
         try:
             tt = travel_times(msg, self.index)
         except ValueError as e:
-            self._refuse(f'fused state: {e}')
+            self._refuse(f'fused state: {self._cause(e)}', f' ({e})')
             return
         if msg.step < self.step:
             return
@@ -137,10 +156,14 @@ class RoutePlannerNode(Node):
         self.pub.publish(msg)
 
     def on_plan(self, request, response):
+        self.health.heard('plan_route')
         why = self.planner.check(request.origin, request.destination)
         if why or self.tt is None:
             response.success = False
             response.message = why or 'no fused link state has arrived yet'
+            if why:
+                cause = 'plan_route: unknown node' if 'unknown' in why else 'plan_route: invalid'
+                self.health.reject(cause, f': {why}')
             return response
         route = self.planner.plan(request.origin, request.destination, self.tt)
         response.success = True

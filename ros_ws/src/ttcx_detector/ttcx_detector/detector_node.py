@@ -15,13 +15,14 @@ import math
 import os
 import sys
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import Image
 from ttcx_msgs.msg import CameraObservation, CameraState, NetworkDescription
 from ttcx_sim_bridge import ros_io
+from ttcx_sim_bridge.health import NodeHealth
 
 from .frames import FrameChecker, image_msg_to_array, VideoSource
 
@@ -121,8 +122,13 @@ class Detector(Node):
             self.create_subscription(Image, self.get_parameter('image_topic').value,
                                      self.on_image, ros_io.QOS_FRAMES if reliable
                                      else qos_profile_sensor_data)
-        self.diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        self.create_timer(1.0, self.on_diagnostics)
+        # the shared node status (respawns, rejected input: the frame checker's counter) and
+        # the detector's own status in one /diagnostics array, on the wall clock
+        self.health = NodeHealth(self, period_s=None)
+        self.health.core.rejected = self.checker.rejected
+        self.health.input('camera_states')
+        self.health.input('images' if not uri else 'video')
+        self.create_timer(1.0, self.on_diagnostics, clock=ros_io.wall_clock())
         self.get_logger().info(f'camera {self.camera_id}: reading {uri or "image topic"}'
                                + (f', counting with presets {presets}' if presets else ''))
 
@@ -202,6 +208,7 @@ class Detector(Node):
                                f'frames; {self.published} observations published')
 
     def on_image(self, msg: Image):
+        self.health.heard('images')
         frame, cause = image_msg_to_array(msg.height, msg.width, msg.encoding, msg.step, msg.data)
         if frame is None:
             self.checker.rejected[cause] += 1
@@ -211,7 +218,12 @@ class Detector(Node):
         self.on_frame(frame, t, 1.0 / self.get_parameter('fps').value, stamped=True)
 
     def on_state(self, msg: CameraState):
+        self.health.heard('camera_states')
         if msg.camera_id != self.camera_id:
+            return
+        if msg.state > CameraState.STATE_DOWN or not 0 <= msg.header.stamp.nanosec < 10**9:
+            self.checker.rejected['camera state: unknown state or invalid stamp'] += 1
+            self._log_once('camera state: unknown state or invalid stamp')
             return
         if self.counter is None:
             self.early_state = msg  # applied when counting starts (the presets are known)
@@ -271,6 +283,7 @@ class Detector(Node):
         self.published += 1
 
     def _log_once(self, cause):
+        self.health.core.last_rejected = self.health.core.clock()
         if cause not in self.logged:
             self.logged.add(cause)
             self.get_logger().warn(f'rejected frame: {cause} (further ones are only counted)')
@@ -289,11 +302,9 @@ class Detector(Node):
                    for k, v in sorted(self.checker.rejected.items())]
         if self.source:
             values.append(KeyValue(key='reconnects', value=str(self.source.reconnects)))
-        arr = DiagnosticArray(status=[DiagnosticStatus(
+        self.health.publish(more=[DiagnosticStatus(
             level=level, name=f'ttcx_detector: camera {self.camera_id}',
             message=state, hardware_id=f'camera_{self.camera_id}', values=values)])
-        arr.header.stamp = self.get_clock().now().to_msg()
-        self.diag.publish(arr)
 
     def destroy_node(self):
         if self.source:

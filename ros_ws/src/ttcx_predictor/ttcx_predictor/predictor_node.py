@@ -5,6 +5,11 @@ publishes a K-step LinkForecast.
 The forecaster is STGP (``model_path``) or persistence. The node only converts messages; one
 step is ``ttcx_predictor.core.PredictorCore`` (the in-process experiments run the same core), the
 minute of day it is given is the observations' stamp (deterministic in lockstep).
+
+Bad input is refused at the boundary with a log line (once per cause) and a counter on
+``/diagnostics``, and changes nothing: an observation from an unknown camera, for an orientation
+it does not have or links that orientation does not cover, with a step out of range or values
+``ObservationValidator`` refuses; a camera action that ``ttcx_sim_bridge.validate`` refuses.
 """
 
 import sys
@@ -15,7 +20,8 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from ttcx_msgs.msg import (CameraAction, CameraObservation, LinkForecast, LinkState,
                            NetworkDescription)
-from ttcx_sim_bridge import ros_io
+from ttcx_sim_bridge import ros_io, validate
+from ttcx_sim_bridge.health import NodeHealth
 
 from .core import make_forecaster, PredictorCore
 from .fusion import ObservationValidator, StepAssembler
@@ -51,13 +57,19 @@ class Predictor(Node):
         self.net = None
         self.pending = {}
         self.step = 0
-        self.logged_causes = set()
         self.actions = {}  # step -> {camera: covered links} from /ttcx/camera_actions
         self.unconfirmed = 0  # links a camera was commanded to cover but no observation showed
+        self.health = NodeHealth(self, extra=lambda: {
+            'step': self.step, 'network': 'loaded' if self.net is not None else 'waiting',
+            'commanded_unobserved_links': self.unconfirmed})
+        self.health.input('network')
+        self.health.input('observations')
+        self.health.input('camera_actions')
         self.create_subscription(NetworkDescription, ros_io.TOPIC_NETWORK, self.on_network,
                                  ros_io.QOS_LATCHED)
 
     def on_network(self, msg):
+        self.health.heard('network')
         if self.net is not None:
             return
         self.net = ros_io.network_or_exit(self, msg)
@@ -91,15 +103,17 @@ class Predictor(Node):
                                f'forecaster {self.model.name}, K={self.horizon}')
 
     def on_observation(self, msg: CameraObservation):
+        self.health.heard('observations')
         if self.net is None:
             return
-        obs, cause = self.validator.check(msg.camera_id, msg.step, msg.slewing, msg.link_ids,
-                                          msg.volumes, msg.speeds, msg.counts)
-        if obs is None:
-            if cause not in self.logged_causes:  # once per cause; the counter keeps the rest
-                self.logged_causes.add(cause)
-                self.get_logger().warn(f'rejected observation from camera {msg.camera_id!r}: '
-                                       f'{cause} (further rejections are only counted)')
+        cause = validate.observation_cause(msg, self.net)
+        if cause:
+            self.validator.rejected[cause] += 1
+        else:
+            obs, cause = self.validator.check(msg.camera_id, msg.step, msg.slewing,
+                                              msg.link_ids, msg.volumes, msg.speeds, msg.counts)
+        if cause:
+            self.health.reject(f'observation: {cause}', f' from camera {msg.camera_id!r}')
             return
         self.stamps[msg.step] = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
         if self.trigger == 'timer':
@@ -112,6 +126,15 @@ class Predictor(Node):
         """The joint action a_t. The fusion takes a from the observations that arrived (a
         commanded camera that slewed, or whose message was lost, saw nothing); the actions are
         kept to count such links, a health signal for the camera path."""
+        self.health.heard('camera_actions')
+        if self.net is None:
+            return
+        cause = validate.action_cause(msg, self.net)
+        if cause:
+            self.health.reject(f'camera action: {cause}', f' from camera {msg.camera_id!r}')
+            return
+        if msg.step + 1 < self.step:
+            return  # for a step already fused: nothing left to count
         self.actions.setdefault(msg.step, {})[msg.camera_id] = set(msg.covered_link_ids)
 
     def on_expire(self):

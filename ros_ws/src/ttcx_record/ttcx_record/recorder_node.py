@@ -16,6 +16,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from ttcx_sim_bridge import ros_io
+from ttcx_sim_bridge.health import NodeHealth
 
 from . import bag
 
@@ -74,6 +75,11 @@ class Recorder(Node):
         self.t0 = time.monotonic()
         self.skipped = {}  # topic -> cause (types not in the typestore)
         self.errors = 0
+        # raw bytes are recorded as they came (garbage included: a bag keeps what was on the
+        # wire); /diagnostics counts them per topic and the failed writes
+        self.health = NodeHealth(self, extra=lambda: {
+            'messages_written': sum(self.writer.counts.values()), 'write_errors': self.errors,
+            'waiting_for': ','.join(sorted(self.waiting)), 'not_recorded': len(self.skipped)})
         wanted = [t for t in self.get_parameter('topics').value if t]
         self.waiting = set()
         for topic in (bag.TOPICS if '*' in wanted else []):
@@ -122,6 +128,7 @@ class Recorder(Node):
                 self.get_logger().info(f'recording {topic} ({types[0]})')
 
     def on_message(self, topic: str, raw: bytes):
+        self.health.heard(topic)
         try:
             self.writer.write(topic, self.get_clock().now().nanoseconds, raw)
         except Exception as e:  # noqa: BLE001 - a failed write is logged once and counted
@@ -129,6 +136,7 @@ class Recorder(Node):
                 self.get_logger().error(f'write failed on {topic}: {type(e).__name__}: {e} '
                                         '(further failures are only counted)')
             self.errors += 1
+            self.health.core.reject('write failed')
 
     def destroy_node(self):
         if not self.writer.closed:

@@ -18,6 +18,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from ttcx_sim_bridge import ros_io
+from ttcx_sim_bridge.health import NodeHealth
 
 from . import bag
 from .recorder_node import message_class, rclpy_qos
@@ -98,6 +99,9 @@ class Replayer(Node):
         self.published = 0
         self.stop = threading.Event()
         self.create_timer(0.1, self.on_check, clock=ros_io.wall_clock())
+        self.health = NodeHealth(self, extra=lambda: {
+            'published': self.published, 'of': len(self.schedule.played),
+            'playback': 'done' if self.done else ('playing' if self.started else 'waiting')})
         self.thread = threading.Thread(target=self.play, daemon=True, name='replay')
         self.get_logger().info(
             f'replaying {len(self.schedule.played)} of {len(self.msgs)} messages on '

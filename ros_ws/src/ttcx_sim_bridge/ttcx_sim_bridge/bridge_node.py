@@ -38,6 +38,7 @@ import yaml
 from . import ros_io
 from .cameras import camera_list, Closure, closures_from_yaml, ClosureSchedule, SimCameras
 from .demand import DemandConfig
+from .health import NodeHealth
 from .network import NetworkError
 from .network_msgs import network_to_msg
 from .sumo_import import load_scenario
@@ -157,6 +158,11 @@ class Bridge(Node):
         self.pub_render_truth = {c: self.create_publisher(
             CameraObservation, ros_io.topic_render_truth(c), ros_io.QOS_STEP)
             for c in self.render}
+        self.health = NodeHealth(self, extra=lambda: {
+            'step': self.sim.step, 'loop_state': self.state, 'lockstep_timeouts': self.timeouts,
+            'rejected_tilts': self.rejected})
+        for name in ('set_tilt', 'inject_incident', 'get_network'):
+            self.health.input(name)
         self.create_service(SetTilt, ros_io.SRV_SET_TILT, self.on_set_tilt)
         self.create_service(InjectIncident, ros_io.SRV_INJECT_INCIDENT, self.on_incident)
         self.create_service(GetNetwork, ros_io.SRV_GET_NETWORK, self.on_get_network)
@@ -360,7 +366,23 @@ class Bridge(Node):
         self.pub_cam.publish(msg)
 
     # -- services -------------------------------------------------------------------------------
+    _TILT_CAUSES = {SetTilt.Response.RESULT_UNKNOWN_CAMERA: 'set_tilt: unknown camera',
+                    SetTilt.Response.RESULT_UNKNOWN_ORIENTATION: 'set_tilt: unknown orientation',
+                    SetTilt.Response.RESULT_TOO_SOON: 'set_tilt: within the minimum dwell',
+                    SetTilt.Response.RESULT_INVALID: 'set_tilt: invalid probabilities'}
+
     def on_set_tilt(self, request, response):
+        self.health.heard('set_tilt')
+        if self.mode == 'lockstep' and request.step != self.sim.step:
+            # in lockstep a command belongs to the step being decided: any other is stale or
+            # forged, and applying it would make the run depend on when it arrived
+            response.accepted, response.result = False, SetTilt.Response.RESULT_INVALID
+            response.message = (f'command for step {request.step} while the twin decides step '
+                                f'{self.sim.step}')
+            self.rejected += 1
+            self.health.reject('set_tilt: not for the step being decided',
+                               f': {response.message}')
+            return response
         res = self.cameras.set_tilt(request.camera_id, request.orientation, self.sim.time_s,
                                     request.probabilities)
         response.accepted = res.accepted
@@ -370,20 +392,30 @@ class Bridge(Node):
         response.covered_link_ids = list(res.links)
         if not res.accepted:
             self.rejected += 1
-            self.get_logger().warn(f'set_tilt rejected: {res.message}')
+            self.health.reject(self._TILT_CAUSES.get(res.result, 'set_tilt: other'),
+                               f': {res.message}')
         elif res.slew_time_s > 0:  # a state change: the camera starts slewing now
             self._publish_camera_state(request.camera_id, sim_time(self.sim.time_s))
-        if request.camera_id in self.cameras.cams and request.step == self.sim.step:
-            self.decided.add(request.camera_id)  # rejected or not, the controller has decided
+        if request.camera_id in self.cameras.cams and request.step == self.sim.step and \
+                res.result in (SetTilt.Response.RESULT_OK, SetTilt.Response.RESULT_TOO_SOON):
+            # a well-formed decision, accepted or too soon: that controller has decided (a
+            # malformed request in its name is not its decision)
+            self.decided.add(request.camera_id)
             if self.published_at is not None and set(self.expected) <= self.decided:
                 self.latency_ms.append(1000.0 * (time.monotonic() - self.published_at))
                 self.published_at = None
         return response
 
     def on_incident(self, request, response):
+        self.health.heard('inject_incident')
         inc = request.incident
         if inc.kind != Incident.KIND_LANE_CLOSURE:
             response.accepted, response.message = False, f'unknown incident kind {inc.kind}'
+            self.health.reject('inject_incident: unknown kind', f' {inc.kind}')
+            return response
+        if not math.isfinite(inc.start_s):
+            response.accepted, response.message = False, 'start_s must be a finite time'
+            self.health.reject('inject_incident: invalid times', f': {response.message}')
             return response
         start = inc.start_s if inc.start_s >= self.sim.time_s else self.sim.time_s
         try:
@@ -392,7 +424,7 @@ class Bridge(Node):
                                           incident_id=inc.incident_id))
         except ValueError as e:
             response.accepted, response.message = False, str(e)
-            self.get_logger().warn(f'inject_incident rejected: {e}')
+            self.health.reject('inject_incident: invalid incident', f': {e}')
             return response
         response.accepted, response.incident_id = True, c.incident_id
         self.get_logger().info(f'{c.incident_id}: closure of {c.link_id} scheduled at '
@@ -400,6 +432,7 @@ class Bridge(Node):
         return response
 
     def on_get_network(self, request, response):
+        self.health.heard('get_network')
         response.success = True
         response.network = self.desc
         return response

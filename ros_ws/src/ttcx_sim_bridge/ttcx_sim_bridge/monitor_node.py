@@ -2,6 +2,10 @@
 run and, when the graph shuts down, writes ``summary.json`` and ``summary.png`` (hourly ObsMAPE,
 FusionMAPE, network volume, camera 1's orientation) and ``trace.npz`` into ``output_dir``. The
 metrics and the plot are ``ttcx_sim_bridge.monitor``.
+
+Every input is checked at the boundary (``ttcx_sim_bridge.validate``): a malformed message, or
+a second ground truth / fused state / forecast for a step already recorded, is refused with a
+log line and a counter (``/diagnostics``) and changes nothing in the trace.
 """
 
 from pathlib import Path
@@ -11,7 +15,8 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from ttcx_msgs.msg import CameraObservation, LinkForecast, LinkState, NetworkDescription
 
-from . import ros_io
+from . import ros_io, validate
+from .health import NodeHealth
 from .monitor import RunSummary
 
 
@@ -24,13 +29,19 @@ class Monitor(Node):
         self.declare_parameter('title', '', ParameterDescriptor(description='plot title'))
         self.summary = None
         self.written = False
+        self.health = NodeHealth(self, extra=lambda: {
+            'steps_recorded': len(self.summary.steps()) if self.summary else 0})
+        for name in ('ground_truth', 'fused_state', 'observations', 'forecast'):
+            self.health.input(name)
         self.create_subscription(NetworkDescription, ros_io.TOPIC_NETWORK, self.on_network,
                                  ros_io.QOS_LATCHED)
 
     def on_network(self, msg: NetworkDescription):
         if self.summary is not None:
             return
-        self.summary = RunSummary(link_ids=[lk.id for lk in msg.links], step_s=msg.step_s)
+        self.net = ros_io.network_or_exit(self, msg)
+        self.index = self.net.link_index()
+        self.summary = RunSummary(link_ids=list(self.net.link_ids), step_s=self.net.step_s)
         # subscribed once the network is known; the bridge can wait for this ground-truth
         # subscriber (min_truth_subscribers) so that no step is missed
         self.create_subscription(LinkState, ros_io.TOPIC_FUSED_STATE, self.on_fused,
@@ -42,21 +53,57 @@ class Monitor(Node):
         self.create_subscription(LinkForecast, ros_io.TOPIC_FORECAST, self.on_forecast,
                                  ros_io.QOS_STEP)
 
+    def _state_ok(self, topic: str, msg: LinkState, recorded) -> bool:
+        self.health.heard(topic)
+        why = validate.link_state_cause(msg, self.index, ground_truth=topic == 'ground_truth')
+        if not why and msg.step in recorded:
+            why = 'repeated step'
+        if why:
+            self.health.reject(f'{topic}: {why}', f' (step {msg.step})')
+        return not why
+
     def on_truth(self, msg: LinkState):
+        if not self._state_ok('ground_truth', msg, self.summary.truth):
+            return
         stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-        self.summary.add_truth(msg.step, msg.volumes, stamp, msg.travel_times)
+        order = lambda a: validate.in_order(msg.link_ids, self.index, a)  # noqa: E731
+        self.summary.add_truth(msg.step, order(msg.volumes), stamp, order(msg.travel_times))
 
     def on_fused(self, msg: LinkState):
-        self.summary.add_fused(msg.step, msg.volumes,
-                               [s == LinkState.STATUS_OBSERVED for s in msg.statuses],
-                               msg.travel_times)
+        if not self._state_ok('fused_state', msg, self.summary.fused):
+            return
+        order = lambda a: validate.in_order(msg.link_ids, self.index, a)  # noqa: E731
+        observed = [s == LinkState.STATUS_OBSERVED for s in msg.statuses]
+        self.summary.add_fused(msg.step, order(msg.volumes), order(observed).astype(bool),
+                               order(msg.travel_times))
 
     def on_forecast(self, msg: LinkForecast):
+        self.health.heard('forecast')
         n = len(msg.link_ids)
-        if n and len(msg.volumes) >= n:
-            self.summary.add_forecast(msg.step, msg.volumes[:n])
+        why = validate.step_cause(msg.step) or validate.stamp_cause(msg.header.stamp)
+        if not why and (n != len(self.index) or len(set(msg.link_ids)) != n
+                        or any(lid not in self.index for lid in msg.link_ids)):
+            why = 'unknown, duplicate or missing links'
+        if not why and (msg.horizon < 1 or len(msg.volumes) != msg.horizon * n):
+            why = 'volumes not [horizon, links]'
+        if not why:
+            first = [v for v in msg.volumes[:n]]
+            if any(v < 0 or v == float('inf') for v in first):
+                why = 'negative or infinite volume'
+        if not why and msg.step in self.summary.forecasts:
+            why = 'repeated step'
+        if why:
+            self.health.reject(f'forecast: {why}', f' (step {msg.step})')
+            return
+        self.summary.add_forecast(msg.step, validate.in_order(msg.link_ids, self.index,
+                                                              msg.volumes[:n]))
 
     def on_obs(self, msg: CameraObservation):
+        self.health.heard('observations')
+        why = validate.observation_cause(msg, self.net)
+        if why:
+            self.health.reject(f'observation: {why}', f' (camera {msg.camera_id!r})')
+            return
         self.summary.add_orientation(msg.camera_id, msg.step, msg.orientation)
 
     def write(self):

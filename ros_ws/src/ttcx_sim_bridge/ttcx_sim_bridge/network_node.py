@@ -11,6 +11,7 @@ from ttcx_msgs.msg import NetworkDescription
 from ttcx_msgs.srv import GetNetwork
 
 from . import ros_io
+from .health import NodeHealth
 from .network import load_network, NetworkError
 from .network_msgs import network_to_msg
 
@@ -30,6 +31,8 @@ class NetworkServer(Node):
         self.msg = network_to_msg(self.network)
         self.pub = self.create_publisher(NetworkDescription, ros_io.TOPIC_NETWORK,
                                          ros_io.QOS_LATCHED)
+        self.health = NodeHealth(self, extra=lambda: {'fingerprint': self.msg.fingerprint[:12]})
+        self.health.input('get_network')
         self.create_service(GetNetwork, ros_io.SRV_GET_NETWORK, self.on_get_network)
         self.msg.header.stamp = self.get_clock().now().to_msg()
         self.pub.publish(self.msg)
@@ -39,6 +42,7 @@ class NetworkServer(Node):
             f'(fingerprint {self.msg.fingerprint[:12]})')
 
     def on_get_network(self, request, response):
+        self.health.heard('get_network')
         response.success = True
         response.network = self.msg
         return response

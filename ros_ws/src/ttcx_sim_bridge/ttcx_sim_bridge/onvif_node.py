@@ -22,7 +22,7 @@ client ``ttcx_sim_bridge.onvif_client``.
 import sys
 import time
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.node import Node
@@ -31,6 +31,7 @@ from ttcx_msgs.srv import SetTilt
 
 from . import ros_io
 from .cameras import UNKNOWN_CAMERA
+from .health import NodeHealth
 from .network_msgs import network_from_msg
 from .onvif_camera import (check_against_network, ConfigError, DOWN, FAULT, load_cameras_file,
                            OnvifCamera, READY, SLEWING, Timing)
@@ -88,7 +89,9 @@ class OnvifAdapter(Node):
         self.clock = ros_io.wall_clock()
         self.pub_state = self.create_publisher(CameraState, ros_io.TOPIC_CAMERA_STATES,
                                                ros_io.QOS_STEP)
-        self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        # the shared node status (respawns, rejected requests by cause) leads the array
+        self.health = NodeHealth(self, period_s=None)
+        self.health.input('set_tilt')
         self.service_group = ReentrantCallbackGroup()
         self.create_subscription(NetworkDescription, ros_io.TOPIC_NETWORK, self.on_network,
                                  ros_io.QOS_LATCHED)
@@ -149,9 +152,11 @@ class OnvifAdapter(Node):
             self._publish(snap)
 
     def on_set_tilt(self, request, response):
+        self.health.heard('set_tilt')
         cam = self.cams.get(request.camera_id)
         if cam is None:
             self.rejected_unknown += 1
+            self.health.core.reject('set_tilt: unknown camera')
             response.accepted, response.result = False, UNKNOWN_CAMERA
             response.message = (f'unknown camera {request.camera_id!r} (ONVIF cameras: '
                                 f'{", ".join(self.cams)})')
@@ -164,6 +169,7 @@ class OnvifAdapter(Node):
         response.slew_time_s = res.slew_time_s
         response.covered_link_ids = list(res.links)
         if not res.accepted:
+            self.health.core.reject(f'set_tilt: result {res.result}')
             self.get_logger().warn(f'set_tilt rejected: {res.message}')
         self._publish(cam.snapshot(time.monotonic()))
         return response
@@ -185,8 +191,7 @@ class OnvifAdapter(Node):
 
     def publish_diagnostics(self):
         now = time.monotonic()
-        out = DiagnosticArray()
-        out.header.stamp = self.get_clock().now().to_msg()
+        out = []
         for cid, cfg in self.configs.items():
             cam = self.cams.get(cid)
             st = DiagnosticStatus(name=f'ttcx onvif_adapter: camera {cid}',
@@ -204,12 +209,12 @@ class OnvifAdapter(Node):
                           'profile': cfg.profile}
                 values.update({k: str(v) for k, v in sorted(snap.counters.items())})
                 st.values = [KeyValue(key=k, value=v) for k, v in values.items()]
-            out.status.append(st)
-        out.status.append(DiagnosticStatus(
+            out.append(st)
+        out.append(DiagnosticStatus(
             name='ttcx onvif_adapter: set_tilt', level=DiagnosticStatus.OK,
             message='requests for cameras it does not drive',
             values=[KeyValue(key='rejected_unknown_camera', value=str(self.rejected_unknown))]))
-        self.pub_diag.publish(out)
+        self.health.publish(more=out)
 
 
 def main(args=None):

@@ -1,0 +1,457 @@
+#!/usr/bin/env python3
+"""Fuzz the TTC-X graph with Hypothesis-generated bad input and check that nothing changed.
+
+Runs graphs/flatbush.yaml in lockstep twice with one seed: once clean, once while this process
+publishes garbage on /ttcx/observations, /ttcx/fused_state, /ttcx/ground_truth,
+/ttcx/camera_actions and /ttcx/forecast and calls /ttcx/set_tilt, /ttcx/inject_incident and
+/ttcx/plan_route with garbage requests (interleaved with the run: a quota after each step of the
+ground truth, in the first ``--garbage-share`` of the steps). It reports and checks:
+
+- crashes: both graph runs exit 0 (a node dying takes the graph down non-zero);
+- corrupted state: the monitor's trace.npz of the two runs is identical (floats to 1e-9);
+- counted rejections: per node, the rise of ``rejected_total`` on /diagnostics over the clean
+  run equals the garbage delivered to it; every garbage service request was refused.
+
+What counts as garbage (every message is one ``ttcx_sim_bridge.validate`` or a node's own check
+must refuse; well-formed data for a real camera and step would legitimately change the run, so
+it is never sent): each message starts from a plausible one (real cameras, links, steps near
+the run's) and carries at least one defect: NaN/Inf or negative volumes, infinite or negative
+speeds and travel times, mismatched array lengths, empty or huge (20 000 entries) arrays with
+another defect, unknown camera/link/node ids, orientations a camera does not have, links an
+orientation does not cover, unknown statuses, probabilities that are not a distribution, a
+ground_truth flag wrong for its topic, steps beyond 10^7 and stamps with nanoseconds >= 1e9,
+set-tilt commands for a step other than the one being decided, incidents on unknown links or
+lanes or with NaN/negative times or an unknown kind, routes between unknown nodes.
+
+Usage: ./ttcx run python scripts/fuzz_graph.py --messages 10000 --steps 60
+Exit 0 when every check passed.
+"""
+
+import argparse
+import json
+import math
+import os
+from pathlib import Path
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / 'scripts'))
+
+from ttcx_launch import pick_domain  # noqa: E402
+
+HUGE = 20_000
+NAN, INF = float('nan'), float('inf')
+
+
+def strategies(net):
+    """Hypothesis strategies of (kind, message) garbage for the network ``net``."""
+    from hypothesis import strategies as st
+    from ttcx_msgs.msg import CameraAction, CameraObservation, Incident, LinkForecast, LinkState
+    from ttcx_msgs.srv import InjectIncident, PlanRoute, SetTilt
+
+    cams = [c.camera_id for c in net.cameras]
+    links = list(net.link_ids)
+    n = len(links)
+    unknown_id = st.text(min_size=0, max_size=8).filter(lambda s: s not in cams and
+                                                        s not in links and
+                                                        s not in {x.id for x in net.nodes})
+    step = st.integers(0, 40)
+    bad_step = st.integers(10_000_001, 2 ** 64 - 1)
+    floats = st.floats(0.0, 3000.0)
+    bad_float = st.sampled_from([NAN, INF, -INF, -1.0, -1e300])
+
+    def stamp(msg, bad_ns=False):
+        msg.header.stamp.sec = 1_000_000
+        msg.header.stamp.nanosec = 1_000_000_000 + 5 if bad_ns else 0
+        return msg
+
+    @st.composite
+    def observation(draw):
+        cam = net.camera(draw(st.sampled_from(cams)))
+        k = draw(st.integers(0, cam.num_orientations - 1))
+        ids = list(cam.orientations[k].link_ids)
+        m = len(ids)
+        msg = CameraObservation(camera_id=cam.camera_id, step=draw(step), interval_s=60.0,
+                                orientation=k, link_ids=ids,
+                                volumes=[draw(floats) for _ in ids],
+                                speeds=[draw(st.floats(0.0, 30.0)) for _ in ids],
+                                counts=[draw(st.integers(0, 50)) for _ in ids])
+        defect = draw(st.sampled_from(['camera', 'orientation', 'link', 'length', 'volume',
+                                       'speed', 'huge', 'step', 'stamp', 'interval']))
+        if defect == 'camera':
+            msg.camera_id = draw(unknown_id)
+        elif defect == 'orientation':
+            msg.orientation = draw(st.one_of(st.integers(cam.num_orientations, 2 ** 31 - 1),
+                                             st.integers(-2 ** 31, -2)))
+        elif defect == 'link':
+            other = [x for x in links if x not in ids]
+            msg.link_ids = ids[:-1] + [draw(st.one_of(unknown_id, st.sampled_from(other)))] \
+                if m else [draw(unknown_id)]
+            if not m:
+                msg.volumes, msg.speeds, msg.counts = [1.0], [1.0], [1]
+        elif defect == 'length':
+            msg.volumes = list(msg.volumes) + [1.0] * draw(st.integers(1, 3))
+        elif defect == 'volume' and m:
+            msg.volumes[draw(st.integers(0, m - 1))] = draw(bad_float)
+        elif defect == 'speed' and m:
+            msg.speeds[draw(st.integers(0, m - 1))] = draw(st.sampled_from([INF, -INF, -3.0]))
+        elif defect == 'huge':
+            msg.link_ids = [draw(unknown_id)] * HUGE
+            msg.volumes, msg.speeds, msg.counts = [1.0] * HUGE, [1.0] * HUGE, [1] * HUGE
+        elif defect == 'step':
+            msg.step = draw(bad_step)
+        elif defect == 'stamp':
+            return stamp(msg, bad_ns=True)
+        else:  # interval, and an empty message: its orientation is out of range too
+            msg.interval_s = draw(st.sampled_from([NAN, INF, -60.0]))
+            if not m:
+                msg.orientation = -7
+        return stamp(msg)
+
+    def link_state(ground_truth):
+        @st.composite
+        def build(draw):
+            msg = LinkState(step=draw(step), interval_s=60.0, ground_truth=ground_truth,
+                            link_ids=list(links), volumes=[draw(floats) for _ in links],
+                            speeds=[10.0] * n, travel_times=[20.0] * n,
+                            statuses=[LinkState.STATUS_PREDICTED] * n)
+            i = draw(st.integers(0, n - 1))
+            defect = draw(st.sampled_from(['length', 'unknown', 'missing', 'duplicate',
+                                           'volume', 'travel', 'status', 'flag', 'step',
+                                           'stamp', 'empty', 'huge']))
+            if defect == 'length':
+                msg.volumes = msg.volumes[:-1]
+            elif defect == 'unknown':
+                msg.link_ids[i] = draw(unknown_id)
+            elif defect == 'missing':
+                msg.link_ids, msg.volumes, msg.speeds, msg.travel_times, msg.statuses = (
+                    x[:-1] for x in (msg.link_ids, msg.volumes, msg.speeds, msg.travel_times,
+                                     msg.statuses))
+            elif defect == 'duplicate':
+                msg.link_ids[i] = links[(i + 1) % n]
+            elif defect == 'volume':
+                msg.volumes[i] = draw(bad_float)
+            elif defect == 'travel':
+                msg.travel_times[i] = draw(st.sampled_from([NAN, -1.0, -INF]))
+            elif defect == 'status':
+                msg.statuses[i] = draw(st.integers(4, 255))
+            elif defect == 'flag':
+                msg.ground_truth = not ground_truth
+            elif defect == 'step':
+                msg.step = draw(bad_step)
+            elif defect == 'stamp':
+                return stamp(msg, bad_ns=True)
+            elif defect == 'empty':
+                msg.link_ids, msg.volumes, msg.speeds, msg.travel_times, msg.statuses = \
+                    [], [], [], [], []
+            else:
+                msg.link_ids = links + [draw(unknown_id)] * HUGE
+                msg.volumes = list(msg.volumes) + [1.0] * HUGE
+                msg.speeds = list(msg.speeds) + [1.0] * HUGE
+                msg.travel_times = list(msg.travel_times) + [1.0] * HUGE
+                msg.statuses = list(msg.statuses) + [0] * HUGE
+            return stamp(msg)
+        return build()
+
+    @st.composite
+    def action(draw):
+        cam = net.camera(draw(st.sampled_from(cams)))
+        k = draw(st.integers(0, cam.num_orientations - 1))
+        msg = CameraAction(camera_id=cam.camera_id, step=draw(step), orientation=k,
+                           covered_link_ids=list(cam.orientations[k].link_ids),
+                           probabilities=[1.0 / cam.num_orientations] * cam.num_orientations,
+                           policy='fuzz')
+        defect = draw(st.sampled_from(['camera', 'orientation', 'links', 'probabilities',
+                                       'step', 'stamp']))
+        if defect == 'camera':
+            msg.camera_id = draw(unknown_id)
+        elif defect == 'orientation':
+            msg.orientation = draw(st.one_of(st.integers(cam.num_orientations, 2 ** 31 - 1),
+                                             st.integers(-2 ** 31, -1)))
+        elif defect == 'links':
+            msg.covered_link_ids = list(msg.covered_link_ids) + [draw(unknown_id)]
+        elif defect == 'probabilities':
+            msg.probabilities = draw(st.sampled_from([
+                [NAN] * cam.num_orientations, [2.0] + [0.0] * (cam.num_orientations - 1),
+                [1.0], [0.5] * (cam.num_orientations + 1), [-1.0, 2.0]]))
+        elif defect == 'step':
+            msg.step = draw(bad_step)
+        else:
+            return stamp(msg, bad_ns=True)
+        return stamp(msg)
+
+    @st.composite
+    def forecast(draw):
+        h = draw(st.integers(1, 12))
+        msg = LinkForecast(step=draw(step), forecast_step_s=300.0, horizon=h, model='fuzz',
+                           link_ids=list(links), volumes=[draw(floats)] * (h * n))
+        defect = draw(st.sampled_from(['links', 'shape', 'horizon', 'volume', 'step']))
+        if defect == 'links':
+            msg.link_ids[draw(st.integers(0, n - 1))] = draw(unknown_id)
+        elif defect == 'shape':
+            msg.volumes = msg.volumes[:-1]
+        elif defect == 'horizon':
+            msg.horizon, msg.volumes = 0, []
+        elif defect == 'volume':
+            msg.volumes[draw(st.integers(0, n - 1))] = draw(st.sampled_from([INF, -5.0]))
+        else:
+            msg.step = draw(bad_step)
+        return stamp(msg)
+
+    @st.composite
+    def set_tilt(draw):
+        cam = net.camera(draw(st.sampled_from(cams)))
+        req = SetTilt.Request(camera_id=cam.camera_id,
+                              orientation=draw(st.integers(0, cam.num_orientations - 1)),
+                              step=draw(bad_step))  # never the step being decided
+        defect = draw(st.sampled_from(['camera', 'orientation', 'probabilities', 'step']))
+        if defect == 'camera':
+            req.camera_id = draw(unknown_id)
+        elif defect == 'orientation':
+            req.orientation = draw(st.integers(cam.num_orientations, 2 ** 31 - 1))
+        elif defect == 'probabilities':
+            req.probabilities = [NAN] * cam.num_orientations
+        return req
+
+    @st.composite
+    def incident(draw):
+        lk = draw(st.sampled_from(list(net.links)))
+        inc = Incident(link_id=lk.id, start_s=draw(st.floats(0, 1e6)),
+                       duration_s=draw(st.floats(1, 1e4)))
+        defect = draw(st.sampled_from(['link', 'lanes', 'start', 'duration', 'kind']))
+        if defect == 'link':
+            inc.link_id = draw(unknown_id)
+        elif defect == 'lanes':
+            inc.lanes = [draw(st.integers(lk.lanes, 2 ** 31 - 1))]
+        elif defect == 'start':
+            inc.start_s = draw(st.sampled_from([NAN, INF, -INF]))
+        elif defect == 'duration':
+            inc.duration_s = draw(st.sampled_from([NAN, INF, -1.0, 0.0]))
+        else:
+            inc.kind = draw(st.integers(1, 255))
+        return InjectIncident.Request(incident=inc)
+
+    @st.composite
+    def plan(draw):
+        nodes = [x.id for x in net.nodes]
+        o, d = draw(st.sampled_from(nodes)), draw(unknown_id)
+        if draw(st.booleans()):
+            o, d = d, o
+        return PlanRoute.Request(origin=o, destination=d)
+
+    return st.one_of(
+        st.tuples(st.just('observations'), observation()),
+        st.tuples(st.just('fused_state'), link_state(False)),
+        st.tuples(st.just('ground_truth'), link_state(True)),
+        st.tuples(st.just('camera_actions'), action()),
+        st.tuples(st.just('forecast'), forecast()),
+        st.tuples(st.just('set_tilt'), set_tilt()),
+        st.tuples(st.just('inject_incident'), incident()),
+        st.tuples(st.just('plan_route'), plan()))
+
+
+# which node (diagnostics name 'ttcx <node>') counts garbage of each kind, how many times
+def receivers(kind: str, cams):
+    ctrl = [f'controller_{c}' for c in cams]
+    return {'observations': ['predictor', 'monitor'],
+            'fused_state': ctrl + ['route_planner', 'monitor'],
+            'ground_truth': ['monitor'],
+            'camera_actions': ctrl + ['predictor'],
+            'forecast': ['monitor'],
+            'set_tilt': ['sumo_bridge'], 'inject_incident': ['sumo_bridge'],
+            'plan_route': ['route_planner']}[kind]
+
+
+class Fuzzer:
+    """This process's node: listens to /diagnostics and the ground truth, sends garbage."""
+
+    def __init__(self, net, quota: int, garbage_steps: int, rate_hz: float):
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from ttcx_msgs.msg import CameraAction, CameraObservation, LinkForecast, LinkState
+        from ttcx_msgs.srv import InjectIncident, PlanRoute, SetTilt
+        from ttcx_sim_bridge import ros_io
+        rclpy.init()
+        self.rclpy = rclpy
+        self.node = rclpy.create_node('ttcx_fuzzer')
+        self.net = net
+        self.quota, self.garbage_steps, self.period = quota, garbage_steps, 1.0 / rate_hz
+        self.rejected = {}  # node -> highest rejected_total heard
+        self.step = -1
+        self.pubs = {k: self.node.create_publisher(t, f'{ros_io.NS}/{k}', ros_io.QOS_STEP)
+                     for k, t in (('observations', CameraObservation), ('fused_state', LinkState),
+                                  ('ground_truth', LinkState), ('camera_actions', CameraAction),
+                                  ('forecast', LinkForecast))}
+        self.clients = {'set_tilt': self.node.create_client(SetTilt, ros_io.SRV_SET_TILT),
+                        'inject_incident': self.node.create_client(InjectIncident,
+                                                                   ros_io.SRV_INJECT_INCIDENT),
+                        'plan_route': self.node.create_client(PlanRoute, ros_io.SRV_PLAN_ROUTE)}
+        self.futures = []
+        self.sent = {}
+        self.node.create_subscription(DiagnosticArray, '/diagnostics', self.on_diag, 100)
+        self.node.create_subscription(LinkState, ros_io.TOPIC_GROUND_TRUTH, self.on_truth,
+                                      ros_io.QOS_STEP)
+        self.lock = threading.Lock()
+
+    def on_diag(self, arr):
+        for st in arr.status:
+            if st.name.startswith('ttcx ') and ':' not in st.name:
+                v = {kv.key: kv.value for kv in st.values}.get('rejected_total')
+                if v is not None:
+                    name = st.name[5:]
+                    self.rejected[name] = max(self.rejected.get(name, 0), int(v))
+
+    def on_truth(self, msg):
+        if msg.ground_truth and len(msg.link_ids) == len(self.net.links):
+            self.step = max(self.step, int(msg.step))
+
+    def spin(self, seconds: float):
+        end = time.monotonic() + seconds
+        while True:
+            left = end - time.monotonic()
+            self.rclpy.spin_once(self.node, timeout_sec=max(0.0, min(0.02, left)))
+            if time.monotonic() >= end:
+                return
+
+    def send(self, kind, msg):
+        if kind in self.pubs:
+            self.pubs[kind].publish(msg)
+        else:
+            self.futures.append((kind, self.clients[kind].call_async(msg)))
+        self.sent[kind] = self.sent.get(kind, 0) + 1
+
+    def run(self, total: int, seed: int):
+        """Send ``total`` garbage messages: ``quota`` after each ground-truth step, while the
+        step is below ``garbage_steps``; :return: messages sent."""
+        from hypothesis import given, HealthCheck, settings
+        from hypothesis import seed as hseed
+        state = {'step': -1, 'left': 0, 'n': 0}
+
+        @hseed(seed)
+        @settings(max_examples=total, database=None, deadline=None, derandomize=False,
+                  suppress_health_check=list(HealthCheck), phases=['generate'])
+        @given(strategies(self.net))
+        def one(item):
+            while state['left'] <= 0:
+                self.spin(0.02)
+                if self.step > state['step']:
+                    state['step'] = self.step
+                    state['left'] = self.quota
+                if self.step >= self.garbage_steps:
+                    return
+            self.send(*item)
+            state['left'] -= 1
+            state['n'] += 1
+            self.spin(self.period)
+        one()
+        return state['n']
+
+    def close(self):
+        self.node.destroy_node()
+        self.rclpy.try_shutdown()
+
+
+def launch(args, folder: Path, env) -> subprocess.Popen:
+    cmd = [sys.executable, str(ROOT / 'scripts/ttcx_launch.py'),
+           str(ROOT / 'graphs/flatbush.yaml'),
+           '--arg', f'seed={args.seed}', '--arg', f'begin_min={args.begin_min}',
+           '--arg', f'end_min={args.begin_min + args.steps}', '--arg',
+           f'warmup_steps={args.warmup_steps}', '--log-dir', str(folder)]
+    log = open(folder.with_suffix('.log'), 'w')
+    return subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT,
+                            start_new_session=True)
+
+
+def run_graph(args, net, folder: Path, total: int):
+    """One graph run, with ``total`` garbage messages; :return: (exit code, trace, report)."""
+    import numpy as np
+    env = dict(os.environ, ROS_DOMAIN_ID=str(pick_domain()),
+               ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1')
+    os.environ.update(ROS_DOMAIN_ID=env['ROS_DOMAIN_ID'],
+                      ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    folder.mkdir(parents=True, exist_ok=True)
+    fz = Fuzzer(net, quota=max(1, math.ceil(total / max(1, args.garbage_steps))),
+                garbage_steps=args.garbage_steps, rate_hz=args.rate)
+    proc = launch(args, folder, env)
+    t0 = time.monotonic()
+    sent = fz.run(total, args.seed) if total else 0
+    while proc.poll() is None and time.monotonic() - t0 < args.timeout_s:
+        fz.spin(0.2)
+    if proc.poll() is None:
+        os.killpg(proc.pid, 9)
+        proc.wait()
+    refused = sum(1 for kind, f in fz.futures if f.done() and f.result() is not None and not (
+        getattr(f.result(), 'accepted', False) or getattr(f.result(), 'success', False)))
+    answered = sum(1 for _, f in fz.futures if f.done() and f.result() is not None)
+    report = {'exit_code': proc.returncode, 'wall_s': round(time.monotonic() - t0, 1),
+              'sent': sent, 'sent_by_kind': dict(fz.sent), 'service_calls': len(fz.futures),
+              'service_answered': answered, 'service_refused': refused,
+              'rejected_total': dict(sorted(fz.rejected.items()))}
+    fz.close()
+    trace = folder / 'trace.npz'
+    return proc.returncode, dict(np.load(trace)) if trace.is_file() else None, report
+
+
+def differences(a, b):
+    import numpy as np
+    bad = sorted(set(a) ^ set(b))
+    for k in set(a) & set(b):
+        x, y = np.asarray(a[k]), np.asarray(b[k])
+        if x.shape != y.shape:
+            bad.append(f'{k} (shape {x.shape} vs {y.shape})')
+        elif x.dtype.kind == 'f':
+            if not np.allclose(x, y, rtol=1e-9, atol=1e-9, equal_nan=True):
+                bad.append(k)
+        elif not np.array_equal(x, y):
+            bad.append(k)
+    return bad
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    ap.add_argument('--messages', type=int, default=10_000, help='garbage messages in all')
+    ap.add_argument('--steps', type=int, default=60, help='control steps (minutes) of the run')
+    ap.add_argument('--garbage-share', type=float, default=0.6,
+                    help='garbage goes out during this share of the steps (the rest lets the '
+                         'last diagnostics arrive)')
+    ap.add_argument('--begin-min', type=float, default=420.0)
+    ap.add_argument('--seed', type=int, default=3)
+    ap.add_argument('--warmup-steps', type=int, default=4)
+    ap.add_argument('--rate', type=float, default=400.0, help='garbage messages per second, max')
+    ap.add_argument('--timeout-s', type=float, default=900.0)
+    ap.add_argument('--out', default='', help='folder for the runs (default: a temp folder)')
+    args = ap.parse_args(argv)
+    args.garbage_steps = max(1, int(args.steps * args.garbage_share))
+    from ttcx_sim_bridge.network import load_network
+    net = load_network('flatbush')
+    cams = [c.camera_id for c in net.cameras]
+    out = Path(args.out or tempfile.mkdtemp(prefix='ttcx-fuzz-'))
+    rc0, clean, rep0 = run_graph(args, net, out / 'clean', 0)
+    rc1, fuzzed, rep1 = run_graph(args, net, out / 'fuzzed', args.messages)
+    expected = {}
+    for kind, k in rep1['sent_by_kind'].items():
+        for node in receivers(kind, cams):
+            expected[node] = expected.get(node, 0) + k
+    counted = {node: rep1['rejected_total'].get(node, 0) - rep0['rejected_total'].get(node, 0)
+               for node in expected}
+    diff = differences(clean, fuzzed) if clean is not None and fuzzed is not None else ['no trace']
+    result = {'clean': rep0, 'fuzzed': rep1, 'expected_rejections': expected,
+              'counted_rejections': counted, 'trace_differences': diff,
+              'steps': int(len(clean['steps'])) if clean is not None else 0,
+              'ok': rc0 == 0 and rc1 == 0 and not diff and counted == expected
+              and rep1['service_refused'] == rep1['service_calls']}
+    print(json.dumps(result, indent=1))
+    print(f'fuzz: {rep1["sent"]} garbage messages; exits {rc0}/{rc1}; rejections counted '
+          f'{sum(counted.values())} of {sum(expected.values())} deliveries; service requests '
+          f'refused {rep1["service_refused"]}/{rep1["service_calls"]}; trace '
+          f'{"identical" if not diff else "DIFFERS: " + ", ".join(diff)}; '
+          f'{"OK" if result["ok"] else "FAILED"} ({out})', flush=True)
+    return 0 if result['ok'] else 1
+
+
+if __name__ == '__main__':
+    sys.exit(main())
