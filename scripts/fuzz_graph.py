@@ -282,10 +282,14 @@ class Fuzzer:
         self.quota, self.garbage_steps, self.period = quota, garbage_steps, 1.0 / rate_hz
         self.rejected = {}  # node -> highest rejected_total heard
         self.step = -1
-        self.pubs = {k: self.node.create_publisher(t, f'{ros_io.NS}/{k}', ros_io.QOS_STEP)
-                     for k, t in (('observations', CameraObservation), ('fused_state', LinkState),
-                                  ('ground_truth', LinkState), ('camera_actions', CameraAction),
-                                  ('forecast', LinkForecast))}
+        # publishers are created at the first garbage (after step 0): the bridge counts the
+        # fused-state and camera-action publishers to know the graph is ready before step 0
+        self.types = {'observations': CameraObservation, 'fused_state': LinkState,
+                      'ground_truth': LinkState, 'camera_actions': CameraAction,
+                      'forecast': LinkForecast}
+        self.ns = ros_io.NS
+        self.qos = ros_io.QOS_STEP
+        self.pubs = {}
         self.clients = {'set_tilt': self.node.create_client(SetTilt, ros_io.SRV_SET_TILT),
                         'inject_incident': self.node.create_client(InjectIncident,
                                                                    ros_io.SRV_INJECT_INCIDENT),
@@ -318,7 +322,10 @@ class Fuzzer:
                 return
 
     def send(self, kind, msg):
-        if kind in self.pubs:
+        if kind in self.types:
+            if kind not in self.pubs:
+                self.pubs[kind] = self.node.create_publisher(self.types[kind],
+                                                             f'{self.ns}/{kind}', self.qos)
             self.pubs[kind].publish(msg)
         else:
             self.futures.append((kind, self.clients[kind].call_async(msg)))
