@@ -13,7 +13,8 @@ ROS_DOMAIN_ID is given) and ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST unless the e
 otherwise.
 
 Exit status: 0 clean; 1 a node died unexpectedly (or a required node failed); 2 bad graph or
-arguments (nothing was started).
+arguments, or DDS-Security asked for (ROS_SECURITY_ENABLE=true) where the DDS has none (nothing
+was started). With security enabled every node runs in the enclave ``/ttcx/<node name>``.
 
 Graph file::
 
@@ -340,6 +341,8 @@ class Launcher:
             cmd += ['--params-file', str(f)]
         if spec.parameters:
             cmd += ['--params-file', str(self._params_file(spec))]
+        if self.env.get('ROS_SECURITY_ENABLE', '').lower() == 'true':
+            cmd += ['--enclave', f'/ttcx/{spec.name}']  # docker/sros2_keystore.sh makes them
         return cmd
 
     def start(self, proc: Proc):
@@ -478,6 +481,13 @@ def build_env(args) -> Dict[str, str]:
     env.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
     # one id per launch: a respawned controller resumes its policy file only within its run
     env['TTCX_RUN_ID'] = f'{time.strftime("%Y%m%d-%H%M%S")}-{os.getpid()}'
+    try:
+        from ttcx_sim_bridge.security import security_problem
+    except ImportError:  # the workspace is not built: the nodes will say so
+        return env
+    problem = security_problem(env)
+    if problem:
+        raise GraphError(problem)
     return env
 
 

@@ -97,9 +97,15 @@ def run(make_node: Callable[[], Node], args=None, threads: int = 1) -> int:
     so that Python's own handler runs within 0.1 s of a signal.
     A node that raises ``SystemExit`` from a callback ends the process with that code (e.g. a
     finished simulation); an exception during construction is printed and gives exit code 1.
+    DDS-Security asked for where the DDS has none (``security.security_problem``): exit 2.
     """
     import signal
     import threading
+    from .security import security_problem
+    problem = security_problem()
+    if problem:  # never fall back to an unsecured graph silently
+        print(f'[{sys.argv[0].rsplit("/", 1)[-1]}] fatal: {problem}', file=sys.stderr, flush=True)
+        return 2
     stop = threading.Event()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     for sig in (signal.SIGINT, signal.SIGTERM):
