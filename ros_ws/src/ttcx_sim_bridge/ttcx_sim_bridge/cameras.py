@@ -42,6 +42,24 @@ class TiltResult:
         return self.result == OK
 
 
+def check_tilt_request(camera_id: str, orientation: int, num_orientations: int,
+                       probabilities: Sequence[float]) -> Tuple[Optional[TiltResult], tuple]:
+    """What every PTC (simulated or real) checks first in a SetTilt: the orientation is one of
+    the camera's, the probabilities (if any) a distribution over them.
+
+    :return: (the refusal, or None; the probabilities as a tuple of floats)"""
+    n = num_orientations
+    if not 0 <= orientation < n:
+        return TiltResult(UNKNOWN_ORIENTATION, f'camera {camera_id} has orientations '
+                                               f'0..{n - 1}, not {orientation}'), ()
+    probs = tuple(float(p) for p in probabilities)
+    if probs and (len(probs) != n or not all(math.isfinite(p) and p >= 0 for p in probs)
+                  or abs(sum(probs) - 1.0) > 1e-6):
+        return TiltResult(INVALID, f'probabilities must be {n} non-negative numbers '
+                                   'summing to 1'), probs
+    return None, probs
+
+
 @dataclass(frozen=True)
 class CameraObservationData:
     camera_id: str
@@ -70,15 +88,10 @@ class SimCameras:
         if cam is None:
             return TiltResult(UNKNOWN_CAMERA, f'unknown camera {camera_id!r} (cameras: '
                                               f'{", ".join(self.cams)})')
-        n = cam.spec.num_orientations
-        if not 0 <= orientation < n:
-            return TiltResult(UNKNOWN_ORIENTATION, f'camera {camera_id} has orientations '
-                                                   f'0..{n - 1}, not {orientation}')
-        probs = tuple(float(p) for p in probabilities)
-        if probs and (len(probs) != n or not all(math.isfinite(p) and p >= 0 for p in probs)
-                      or abs(sum(probs) - 1.0) > 1e-6):
-            return TiltResult(INVALID, f'probabilities must be {n} non-negative numbers '
-                                       'summing to 1')
+        refused, probs = check_tilt_request(camera_id, orientation, cam.spec.num_orientations,
+                                            probabilities)
+        if refused is not None:
+            return refused
         links = cam.spec.orientations[orientation].link_ids
         if orientation == cam.orientation:
             cam.probabilities = probs or cam.probabilities

@@ -29,8 +29,8 @@ from urllib.parse import urlsplit
 
 import yaml
 
-from .cameras import CAMERA_DOWN, INVALID, OK, TIMEOUT, TiltResult, TOO_SOON, \
-    UNKNOWN_ORIENTATION
+from .cameras import CAMERA_DOWN, check_tilt_request, INVALID, OK, TIMEOUT, TiltResult, \
+    TOO_SOON, UNKNOWN_ORIENTATION
 from .network import Camera, Network
 
 RESULT_NAMES = {OK: 'ok', UNKNOWN_ORIENTATION: 'unknown_orientation', TOO_SOON: 'too_soon',
@@ -339,15 +339,11 @@ class OnvifCamera:
 
     # internals ----------------------------------------------------------------------------------
     def _set_tilt(self, orientation: int, now: float, probabilities) -> TiltResult:
-        cid, n = self.config.camera_id, self.spec.num_orientations
-        if not 0 <= orientation < n:
-            return TiltResult(UNKNOWN_ORIENTATION, f'camera {cid} has orientations 0..{n - 1}, '
-                                                   f'not {orientation}')
-        probs = tuple(float(p) for p in probabilities)
-        if probs and (len(probs) != n or not all(math.isfinite(p) and p >= 0 for p in probs)
-                      or abs(sum(probs) - 1.0) > 1e-6):
-            return TiltResult(INVALID, f'probabilities must be {n} non-negative numbers '
-                                       'summing to 1')
+        cid = self.config.camera_id
+        refused, probs = check_tilt_request(cid, orientation, self.spec.num_orientations,
+                                            probabilities)
+        if refused is not None:
+            return refused
         if self.state == DOWN:
             return TiltResult(CAMERA_DOWN, f'camera {cid} is down: {self.reason}')
         links = self.spec.orientations[orientation].link_ids
