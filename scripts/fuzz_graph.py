@@ -80,8 +80,9 @@ def strategies(net):
                                 volumes=[draw(floats) for _ in ids],
                                 speeds=[draw(st.floats(0.0, 30.0)) for _ in ids],
                                 counts=[draw(st.integers(0, 50)) for _ in ids])
-        defect = draw(st.sampled_from(['camera', 'orientation', 'link', 'length', 'volume',
-                                       'speed', 'huge', 'step', 'stamp', 'interval']))
+        # an orientation without links has no volume or speed to spoil: other defects then
+        defect = draw(st.sampled_from(['camera', 'orientation', 'link', 'length', 'huge', 'step',
+                                       'stamp', 'interval'] + (['volume', 'speed'] if m else [])))
         if defect == 'camera':
             msg.camera_id = draw(unknown_id)
         elif defect == 'orientation':
@@ -95,9 +96,9 @@ def strategies(net):
                 msg.volumes, msg.speeds, msg.counts = [1.0], [1.0], [1]
         elif defect == 'length':
             msg.volumes = list(msg.volumes) + [1.0] * draw(st.integers(1, 3))
-        elif defect == 'volume' and m:
+        elif defect == 'volume':
             msg.volumes[draw(st.integers(0, m - 1))] = draw(bad_float)
-        elif defect == 'speed' and m:
+        elif defect == 'speed':
             msg.speeds[draw(st.integers(0, m - 1))] = draw(st.sampled_from([INF, -INF, -3.0]))
         elif defect == 'huge':
             msg.link_ids = [draw(unknown_id)] * HUGE
@@ -135,8 +136,8 @@ def strategies(net):
                 msg.link_ids[i] = links[(i + 1) % n]
             elif defect == 'volume':
                 msg.volumes[i] = draw(bad_float)
-            elif defect == 'travel':
-                msg.travel_times[i] = draw(st.sampled_from([NAN, -1.0, -INF]))
+            elif defect == 'travel':  # NaN is a legal travel time (no speed known): not garbage
+                msg.travel_times[i] = draw(st.sampled_from([-1.0, -INF, -1e9]))
             elif defect == 'status':
                 msg.statuses[i] = draw(st.integers(4, 255))
             elif defect == 'flag':
@@ -328,8 +329,15 @@ class Fuzzer:
                                                              f'{self.ns}/{kind}', self.qos)
             self.pubs[kind].publish(msg)
         else:
-            self.futures.append((kind, self.clients[kind].call_async(msg)))
+            client = self.clients[kind]
+            end = time.monotonic() + 5.0
+            while not client.service_is_ready() and time.monotonic() < end:
+                self.spin(0.05)  # a request sent before the service is matched is lost
+            if not client.service_is_ready():
+                return False
+            self.futures.append((kind, client.call_async(msg)))
         self.sent[kind] = self.sent.get(kind, 0) + 1
+        return True
 
     def run(self, total: int, seed: int):
         """Send ``total`` garbage messages: ``quota`` after each ground-truth step, while the
@@ -345,12 +353,15 @@ class Fuzzer:
         def one(item):
             while state['left'] <= 0:
                 self.spin(0.02)
-                if self.step > state['step']:
+                if self.step > state['step']:  # a quota per step, steps skipped included
+                    state['left'] += self.quota * (min(self.step, self.garbage_steps) -
+                                                   max(state['step'], 0) if state['step'] >= 0
+                                                   else 1)
                     state['step'] = self.step
-                    state['left'] = self.quota
                 if self.step >= self.garbage_steps:
                     return
-            self.send(*item)
+            if not self.send(*item):
+                return
             state['left'] -= 1
             state['n'] += 1
             self.spin(self.period)

@@ -12,7 +12,8 @@ sys.path.insert(0, str(ROOT / 'scripts'))
 
 def test_garbage_changes_nothing_and_every_rejection_is_counted(tmp_path, capsys):
     import fuzz_graph
-    rc = fuzz_graph.main(['--messages', '300', '--steps', '8', '--out', str(tmp_path)])
+    rc = fuzz_graph.main(['--messages', '300', '--steps', '16', '--garbage-share', '0.5',
+                          '--out', str(tmp_path)])
     out = capsys.readouterr().out
     assert rc == 0, out
     assert 'trace identical' in out and 'exits 0/0' in out, out

@@ -168,6 +168,13 @@ class NodeHealth:
                                 message=message, hardware_id=self.hardware_id,
                                 values=[KeyValue(key=k, value=v) for k, v in values.items()])
 
+    def final(self, wait_s: float = 1.0):
+        """At shutdown: the last counters, delivered before the process goes (a run's
+        evaluator or a fuzzer reads them after the run)."""
+        from rclpy.duration import Duration
+        self.publish()
+        self.pub.wait_for_all_acked(Duration(seconds=wait_s))
+
     def publish(self, more=()):
         from diagnostic_msgs.msg import DiagnosticArray
         arr = DiagnosticArray(status=[self.status()] + list(more))

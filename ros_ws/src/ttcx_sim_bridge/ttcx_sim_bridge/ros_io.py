@@ -130,6 +130,12 @@ def run(make_node: Callable[[], Node], args=None, threads: int = 1) -> int:
         code = 1
     finally:
         if node is not None:
+            health = getattr(node, 'health', None)
+            if health is not None and rclpy.ok():
+                try:
+                    health.final()  # the last /diagnostics counters reach their subscribers
+                except Exception:  # noqa: BLE001 - shutting down: never block the exit on it
+                    pass
             node.destroy_node()
         rclpy.try_shutdown()
     return code

@@ -121,4 +121,21 @@ def observation_cause(msg, net) -> str:
     covered = set(cam.orientations[msg.orientation].link_ids)
     if any(lid not in covered for lid in msg.link_ids):
         return 'link not covered by the orientation'
+    return observation_values_cause(msg)
+
+
+def observation_values_cause(msg) -> str:
+    """The arrays of a CameraObservation: parallel, no link twice, volumes finite and >= 0,
+    speeds NaN (none seen) or finite and >= 0."""
+    n = len(msg.link_ids)
+    if not len(msg.volumes) == len(msg.speeds) == len(msg.counts) == n:
+        return 'array length mismatch'
+    if len(set(msg.link_ids)) != n:
+        return 'duplicate link id'
+    v = np.asarray(msg.volumes, dtype=np.float64)
+    if not np.all(np.isfinite(v)) or np.any(v < 0):
+        return 'non-finite or negative volume'
+    sp = np.asarray(msg.speeds, dtype=np.float64)
+    if np.any(np.isinf(sp)) or np.any(sp[np.isfinite(sp)] < 0):
+        return 'invalid speed'
     return ''
