@@ -138,9 +138,13 @@ def test_a_saved_policy_resumes_exactly(net, tmp_path):
     ref = [whole.decide(t + 1, feeds[t])[0] for t in range(80)]
     first = fresh()
     got = [first.decide(t + 1, feeds[t])[0] for t in range(40)]
-    persist.save(tmp_path / 'p.json', meta, 41, first)
+    assert persist.last_decision(tmp_path / 'p.json') is None  # no file yet
+    persist.save(tmp_path / 'p.json', meta, 41, first, {'orientation': got[-1],
+                                                        'probabilities': [0.5, 0.5]})
     second = fresh()
     assert persist.load(tmp_path / 'p.json', meta, second) == (41, '')
+    # what a controller killed before its command went out sends again for step 40
+    assert persist.last_decision(tmp_path / 'p.json')['orientation'] == got[-1]
     got += [second.decide(t + 1, feeds[t])[0] for t in range(40, 80)]
     assert got == ref
 

@@ -92,6 +92,7 @@ class Controller(Node):
         self.policy = None
         self.camera = None
         self.step = 0
+        self.last_decided = -1  # a replayed (transient-local) fused state must not decide again
         self.rejected = 0
         self.refused = Counter()  # bad input by cause
         self.logged = set()
@@ -143,6 +144,7 @@ class Controller(Node):
         if self.policy_file is not None and (self.policy_file.is_dir()
                                              or g('policy_file').endswith('/')):
             self.policy_file = self.policy_file / f'policy_{self.camera_id}.json'
+        resend = None  # the decision saved last: its command may not have gone out
         if self.policy_file is not None:
             step, why = persist.load(self.policy_file, self.meta, self.policy)
             if step is None:
@@ -151,13 +153,20 @@ class Controller(Node):
                     self._refuse('policy file', f' {self.policy_file}: {why}; starting fresh')
             else:
                 self.step = step
+                self.last_decided = step - 1
                 self.get_logger().info(f'camera {self.camera_id}: resumed the policy from '
                                        f'{self.policy_file} at step {step}')
+                last = persist.last_decision(self.policy_file) if step > 0 else None
+                if last is not None and 0 <= last['orientation'] < self.camera.num_orientations:
+                    resend = (step - 1, int(last['orientation']),
+                              [float(p) for p in last.get('probabilities', [])])
         # created only now: the bridge counts these publishers to know the controllers are ready
         self.pub = self.create_publisher(CameraAction, ros_io.TOPIC_CAMERA_ACTIONS,
                                          ros_io.QOS_STEP)
         self.create_subscription(CameraAction, ros_io.TOPIC_CAMERA_ACTIONS, self.on_action,
                                  ros_io.QOS_STEP)
+        if resend is not None:  # the bridge refuses it as stale if it had it already
+            self.send(*resend)
         if g('trigger') == 'timer':
             period = g('step_s') or self.net.step_s
             self.create_timer(period, self.on_timer)
@@ -221,8 +230,9 @@ class Controller(Node):
         return not why
 
     def on_fused(self, msg: LinkState):
-        if msg.step + 1 < self.step or (self.waiting and self.waiting[0] >= msg.step + 1):
-            return  # an old or repeated state
+        if msg.step + 1 <= self.last_decided or (self.waiting
+                                                 and self.waiting[0] >= msg.step + 1):
+            return  # an old or repeated state (a respawned predictor replays its history)
         if self.waiting is not None:  # a newer state arrived: decide the pending step now
             self.try_decide(force=True)
         if not self._usable(msg):
@@ -270,12 +280,21 @@ class Controller(Node):
 
     def decide(self, step: int, fb):
         self.step = step
+        self.last_decided = max(self.last_decided, step)
         k, probs = self.policy.decide(step, fb)
         if self.policy_file is not None:  # on disk before the command goes out
             try:
-                persist.save(self.policy_file, self.meta, step + 1, self.policy)
+                persist.save(self.policy_file, self.meta, step + 1, self.policy,
+                             {'orientation': int(k), 'probabilities': [float(p) for p in probs]})
             except OSError as e:
                 self._refuse('policy file write', f' {self.policy_file}: {e}')
+        self.send(step, k, probs)
+        if step % 60 == 0 and (self.refused or self.peer_timeouts):
+            self.get_logger().info(f'camera {self.camera_id}: step {step}; refused so far '
+                                   f'{dict(self.refused)}, peer timeouts {self.peer_timeouts}')
+
+    def send(self, step: int, k: int, probs):
+        """Publish the decision for ``step`` and command the camera."""
         links = list(self.camera.orientations[k].link_ids)
         msg = CameraAction(camera_id=self.camera_id, step=step, orientation=k,
                            covered_link_ids=links, probabilities=[float(p) for p in probs],
@@ -285,9 +304,6 @@ class Controller(Node):
         self.queued = SetTilt.Request(camera_id=self.camera_id, orientation=k, step=step,
                                       probabilities=msg.probabilities)
         self.flush()
-        if step % 60 == 0 and (self.refused or self.peer_timeouts):
-            self.get_logger().info(f'camera {self.camera_id}: step {step}; refused so far '
-                                   f'{dict(self.refused)}, peer timeouts {self.peer_timeouts}')
 
     def flush(self):
         """Send the latest command once the set-tilt service is discovered (a newer decision

@@ -18,8 +18,12 @@ def _identity(meta: Dict) -> Dict:
     return {k: meta.get(k, '') for k in ('camera_id', 'fingerprint', 'policy', 'task', 'run_id')}
 
 
-def save(path: Path, meta: Dict, step: int, policy) -> None:
+def save(path: Path, meta: Dict, step: int, policy, last: Optional[Dict] = None) -> None:
+    """:param last: the decision just taken (``orientation``, ``probabilities``) for step
+        ``step - 1``: a controller killed before its command went out sends it again."""
     data = dict(_identity(meta), format=FORMAT, step=int(step), state=policy.state_dict())
+    if last is not None:
+        data['last'] = last
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + '.tmp')
@@ -47,3 +51,12 @@ def load(path: Path, meta: Dict, policy) -> Tuple[Optional[int], str]:
     except (OSError, ValueError, KeyError, TypeError) as e:
         return None, f'unreadable: {type(e).__name__}: {e}'
     return step, ''
+
+
+def last_decision(path: Path) -> Optional[Dict]:
+    """The ``last`` decision saved with the policy (call after a successful ``load``)."""
+    try:
+        last = json.loads(Path(path).read_text()).get('last')
+        return last if isinstance(last, dict) and 'orientation' in last else None
+    except (OSError, ValueError, AttributeError):
+        return None

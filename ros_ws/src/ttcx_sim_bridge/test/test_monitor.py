@@ -27,3 +27,32 @@ def test_unknown_links_count_as_zero_in_fusion_error():
     s.add_truth(0, [80.0], time_s=3600.0)
     s.add_fused(0, [float('nan')], [False])
     assert s.hourly()[0]['fusion_mape'] == pytest.approx(1.0)
+
+
+def test_a_respawned_monitor_resumes_only_its_own_runs_state(tmp_path):
+    def recorded(steps, value):
+        s = RunSummary(link_ids=['a', 'b'], step_s=60.0)
+        for step in steps:
+            s.add_truth(step, [value, value], time_s=60.0 * (step + 1))
+            s.add_fused(step, [value, 0.0], [True, False])
+            s.add_orientation('1', step, step % 2)
+            s.add_forecast(step, [value, value])
+        return s
+
+    path = tmp_path / 'monitor_state.pkl'
+    recorded(range(5), 10.0).save_state(path, 'run-1')
+    # the respawned monitor got steps 3..6 again from the transient-local replay
+    s = recorded(range(3, 7), 99.0)
+    assert s.load_state(path, 'run-1') == ''
+    assert s.steps() == list(range(7))
+    assert s.truth[0][0] == 10.0 and s.truth[4][0] == 99.0  # what it heard itself wins
+    assert s.orientations['1'] == {k: k % 2 for k in range(7)}
+    assert s.start_s == 0.0
+    fresh = recorded([0], 1.0)
+    assert 'another run' in fresh.load_state(path, 'run-2')
+    assert fresh.steps() == [0]
+    other = RunSummary(link_ids=['a'], step_s=60.0)
+    assert other.load_state(path, 'run-1') == 'written for another network'
+    path.write_bytes(b'garbage')
+    assert fresh.load_state(path, 'run-1').startswith('unreadable')
+    assert fresh.load_state(tmp_path / 'none.pkl', 'run-1') == 'no saved state'

@@ -166,6 +166,7 @@ class Bridge(Node):
         self.published_at = None  # wall time the last step's observations went out
         self.latency_ms = []  # observations of step t -> every SetTilt of step t + 1
         self.rejected = 0
+        self.stale = 0  # lockstep: SetTilt for a step already taken, not applied
         self.timeouts = 0
         self.wall_start = None
         self.state = 'startup' if self.mode == 'lockstep' else 'run'
@@ -283,7 +284,8 @@ class Bridge(Node):
                 f' arrived {self.sim.total_arrived}, teleports {self.sim.total_teleports}, '
                 f'diverted {self.sim.diverted}, unroutable {self.sim.unroutable}, '
                 f'lockstep timeouts {self.timeouts}, '
-                f'rejected tilts {self.rejected}' + self._latency_text())
+                f'rejected tilts {self.rejected}, stale tilts {self.stale}'
+                + self._latency_text())
             # the last step must reach every reliable subscriber (recorders, the monitor)
             # before this process and its DDS writers are gone
             for pub in (self.pub_truth, self.pub_obs, self.pub_cam):
@@ -361,6 +363,16 @@ class Bridge(Node):
 
     # -- services -------------------------------------------------------------------------------
     def on_set_tilt(self, request, response):
+        if self.mode == 'lockstep' and request.step < self.sim.step:
+            # a decision for a step already taken (its lockstep timeout passed, or a respawned
+            # controller catching up on replayed states): not applied, the camera stays put
+            self.stale += 1
+            response.accepted, response.result = False, SetTilt.Response.RESULT_INVALID
+            response.message = (f'stale: camera {request.camera_id} for step {request.step}, '
+                                f'the twin is at step {self.sim.step}')
+            if self.stale == 1 or self.stale % 50 == 0:
+                self.get_logger().warn(f'set_tilt {response.message} ({self.stale} so far)')
+            return response
         res = self.cameras.set_tilt(request.camera_id, request.orientation, self.sim.time_s,
                                     request.probabilities)
         response.accepted = res.accepted

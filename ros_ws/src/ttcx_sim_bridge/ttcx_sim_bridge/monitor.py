@@ -18,10 +18,16 @@ over the hour's steps; s the true volumes, a the joint action, s^c = s * a, s^f 
 
 from dataclasses import dataclass, field
 import json
+import os
 from pathlib import Path
+import pickle
 from typing import Dict, List, Optional, Sequence
 
 import numpy as np
+
+STATE_FORMAT = 'ttcx-monitor-state/1'
+STATE_FIELDS = ('truth', 'fused', 'observed', 'orientations', 'truth_tt', 'fused_tt',
+                'forecasts')
 
 
 @dataclass
@@ -78,6 +84,47 @@ class RunSummary:
         for cam, ks in sorted(self.orientations.items()):
             out[f'orientation_{cam}'] = np.array([ks.get(t, -1) for t in steps], dtype=np.int64)
         return out
+
+    def save_state(self, path: Path, run_id: str):
+        """Everything recorded so far, for a respawned monitor of the same run (atomic write)."""
+        data = {'format': STATE_FORMAT, 'run_id': run_id, 'link_ids': list(self.link_ids),
+                'step_s': self.step_s, 'start_s': self.start_s,
+                **{k: getattr(self, k) for k in STATE_FIELDS}}
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(path.name + '.tmp')
+        with open(tmp, 'wb') as f:
+            pickle.dump(data, f, protocol=pickle.HIGHEST_PROTOCOL)
+        os.replace(tmp, path)
+
+    def load_state(self, path: Path, run_id: str) -> str:
+        """Merge what ``save_state`` left for this run and network into this summary (what is
+        already here wins). :return: '' or why nothing was loaded."""
+        path = Path(path)
+        if not path.is_file():
+            return 'no saved state'
+        try:
+            with open(path, 'rb') as f:
+                data = pickle.load(f)
+            if not isinstance(data, dict) or data.get('format') != STATE_FORMAT:
+                return f'not a {STATE_FORMAT} file'
+            if not run_id or data.get('run_id') != run_id:
+                return f'written by another run ({data.get("run_id")!r})'
+            if list(data['link_ids']) != list(self.link_ids) or data['step_s'] != self.step_s:
+                return 'written for another network'
+            for k in STATE_FIELDS:
+                mine = getattr(self, k)
+                if k == 'orientations':
+                    for cam, ks in data[k].items():
+                        mine[cam] = {**ks, **mine.get(cam, {})}
+                else:
+                    setattr(self, k, {**data[k], **mine})
+            if self.start_s is None:
+                self.start_s = data['start_s']
+        except (OSError, EOFError, pickle.UnpicklingError, KeyError, TypeError,
+                AttributeError) as e:
+            return f'unreadable: {type(e).__name__}: {e}'
+        return ''
 
     def add_orientation(self, camera_id: str, step: int, orientation: int):
         self.orientations.setdefault(camera_id, {})[step] = int(orientation)

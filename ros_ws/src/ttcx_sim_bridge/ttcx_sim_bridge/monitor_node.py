@@ -4,6 +4,7 @@ FusionMAPE, network volume, camera 1's orientation) and ``trace.npz`` into ``out
 metrics and the plot are ``ttcx_sim_bridge.monitor``.
 """
 
+import os
 from pathlib import Path
 import sys
 
@@ -22,6 +23,9 @@ class Monitor(Node):
         self.declare_parameter('output_dir', 'runs/latest', ParameterDescriptor(
             description='folder for summary.json and summary.png'))
         self.declare_parameter('title', '', ParameterDescriptor(description='plot title'))
+        self.declare_parameter('checkpoint_every', 20, ParameterDescriptor(
+            description='steps between saves of what was recorded (monitor_state.pkl in '
+                        'output_dir; a respawned monitor of the same run resumes it); 0 = never'))
         self.summary = None
         self.written = False
         self.create_subscription(NetworkDescription, ros_io.TOPIC_NETWORK, self.on_network,
@@ -31,6 +35,14 @@ class Monitor(Node):
         if self.summary is not None:
             return
         self.summary = RunSummary(link_ids=[lk.id for lk in msg.links], step_s=msg.step_s)
+        self.run_id = os.environ.get('TTCX_RUN_ID', '')
+        self.state_file = Path(self.get_parameter('output_dir').value) / 'monitor_state.pkl'
+        why = self.summary.load_state(self.state_file, self.run_id)
+        if not why:
+            self.get_logger().info(f'resumed {len(self.summary.truth)} recorded steps from '
+                                   f'{self.state_file}')
+        elif why != 'no saved state':
+            self.get_logger().warn(f'{self.state_file}: {why}; starting fresh')
         # subscribed once the network is known; the bridge can wait for this ground-truth
         # subscriber (min_truth_subscribers) so that no step is missed
         self.create_subscription(LinkState, ros_io.TOPIC_FUSED_STATE, self.on_fused,
@@ -45,15 +57,23 @@ class Monitor(Node):
     def on_truth(self, msg: LinkState):
         stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
         self.summary.add_truth(msg.step, msg.volumes, stamp, msg.travel_times)
+        every = self.get_parameter('checkpoint_every').value
+        if every > 0 and msg.step % every == every - 1:
+            try:
+                self.summary.save_state(self.state_file, self.run_id)
+            except OSError as e:
+                self.get_logger().warn(f'{self.state_file}: {e}')
 
     def on_fused(self, msg: LinkState):
+        if msg.step in self.summary.fused:
+            return  # the first wins: a respawned predictor re-fuses the steps it replays
         self.summary.add_fused(msg.step, msg.volumes,
                                [s == LinkState.STATUS_OBSERVED for s in msg.statuses],
                                msg.travel_times)
 
     def on_forecast(self, msg: LinkForecast):
         n = len(msg.link_ids)
-        if n and len(msg.volumes) >= n:
+        if n and len(msg.volumes) >= n and msg.step not in self.summary.forecasts:
             self.summary.add_forecast(msg.step, msg.volumes[:n])
 
     def on_obs(self, msg: CameraObservation):

@@ -1,0 +1,437 @@
+#!/usr/bin/env python3
+"""Fault drill: kill -9 the graph's nodes one at a time during a lockstep Flatbush run and
+measure how the graph recovers.
+
+It starts ``scripts/ttcx_launch.py graphs/flatbush.yaml --respawn`` in a subprocess (its own
+ROS_DOMAIN_ID), watches the run from an observer node in this process (ground truth, fused
+states, camera actions, routes, the ROS graph) and, once the run has reached a kill's step,
+SIGKILLs that node's process (its pid from the launcher's ``started NAME (pid N)`` line). The
+next kill waits until the previous node is back and ``--gap-steps`` more steps went by.
+
+Per kill it measures: the wall time from the kill to the launcher's respawn, to the node's first
+log line, to its node name in the ROS graph and to its first publication (predictor: a fused
+state; controller: its camera's action; route planner: a route; the monitor publishes nothing);
+the steps the bridge made meanwhile and how long it stalled; the bridge's lockstep timeouts
+(steps where the camera kept its orientation); a controller's resumed step (its log line) and
+decisions taken twice for one step; fused states published twice for one step. After the run:
+the steps, fused states and camera orientations that the monitor's ``trace.npz`` lacks.
+
+The bridge owns the simulation (libsumo runs inside its process) and is a required node: killing
+it (``--nodes ...,sumo_bridge``, always taken last) ends the run; the drill then reports what the
+monitor kept.
+
+Writes ``drill.json`` and ``drill.md`` (one table row per kill) into ``--out``. Exit status 0
+when the run ended as expected (every step done, or the graph shut down after a bridge kill) and
+every killed node except the bridge came back; 1 otherwise.
+
+    ./ttcx run python scripts/fault_drill.py --minutes 60 --nodes predictor,controller_3,monitor
+"""
+
+import argparse
+import json
+import os
+from pathlib import Path
+import re
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / 'scripts'))
+
+DEFAULT_NODES = 'predictor,controller_3,route_planner,monitor'
+
+
+def parse_args(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    ap.add_argument('--minutes', type=float, default=60.0, help='simulated minutes (steps)')
+    ap.add_argument('--begin-min', type=float, default=420.0, help='start, minutes after '
+                                                                   'midnight (default 7:00)')
+    ap.add_argument('--nodes', default=DEFAULT_NODES,
+                    help='nodes to kill, in order (sumo_bridge is always last: it ends the run)')
+    ap.add_argument('--first-kill-step', type=int, default=8)
+    ap.add_argument('--gap-steps', type=int, default=5,
+                    help='steps after a node is back before the next kill')
+    ap.add_argument('--policy', default='picol')
+    ap.add_argument('--model', default='', help='predictor model ("" = persistence)')
+    ap.add_argument('--num-cameras', type=int, default=6)
+    ap.add_argument('--lockstep-timeout', type=float, default=None,
+                    help="bridge lockstep_timeout_s (default: the graph's, 5 s)")
+    ap.add_argument('--seed', type=int, default=0)
+    ap.add_argument('--out', type=Path, help='run folder (default runs/fault-drill-<time>)')
+    ap.add_argument('--timeout', type=float, default=900.0, help='wall seconds for the whole run')
+    ap.add_argument('--back-timeout', type=float, default=90.0,
+                    help='wall seconds a killed node gets to come back')
+    return ap.parse_args(argv)
+
+
+class Observer:
+    """An rclpy node that timestamps what the graph publishes (wall clock, time.monotonic)."""
+
+    def __init__(self):
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.node import Node
+        from ttcx_msgs.msg import CameraAction, LinkState, RouteRecommendation
+        from ttcx_sim_bridge import ros_io
+        rclpy.init()
+        self.rclpy = rclpy
+        self.node = Node('fault_drill')
+        self.lock = threading.Lock()
+        self.truth = {}  # step -> wall time first heard
+        self.fused = []  # (wall, step)
+        self.actions = []  # (wall, camera, step, orientation)
+        self.routes = []  # wall
+        q = ros_io.QOS_STEP
+        self.node.create_subscription(LinkState, ros_io.TOPIC_GROUND_TRUTH, self._truth, q)
+        self.node.create_subscription(LinkState, ros_io.TOPIC_FUSED_STATE, self._fused, q)
+        self.node.create_subscription(CameraAction, ros_io.TOPIC_CAMERA_ACTIONS, self._action, q)
+        self.node.create_subscription(RouteRecommendation, ros_io.TOPIC_ROUTE, self._route, q)
+        self.executor = SingleThreadedExecutor()
+        self.executor.add_node(self.node)
+        self.running = True
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread.start()
+
+    def _spin(self):
+        from rclpy.executors import ExternalShutdownException
+        try:
+            while self.running and self.rclpy.ok():
+                self.executor.spin_once(timeout_sec=0.05)
+        except ExternalShutdownException:
+            pass
+
+    def _truth(self, msg):
+        with self.lock:
+            self.truth.setdefault(msg.step, time.monotonic())
+
+    def _fused(self, msg):
+        with self.lock:
+            self.fused.append((time.monotonic(), msg.step))
+
+    def _action(self, msg):
+        with self.lock:
+            self.actions.append((time.monotonic(), msg.camera_id, msg.step, msg.orientation))
+
+    def _route(self, _msg):
+        with self.lock:
+            self.routes.append(time.monotonic())
+
+    def step(self) -> int:
+        with self.lock:
+            return max(self.truth) if self.truth else -1
+
+    def in_graph(self, name: str) -> bool:
+        return name in self.node.get_node_names()
+
+    def close(self):
+        self.running = False
+        self.thread.join(timeout=2)
+        self.node.destroy_node()
+        self.rclpy.try_shutdown()
+
+
+class LauncherOutput:
+    """The launcher's stdout, kept with the wall time of each line (and copied to a file)."""
+
+    def __init__(self, popen, path: Path):
+        self.lines = []  # (wall, text)
+        self.lock = threading.Lock()
+        self.file = open(path, 'w')
+        self.thread = threading.Thread(target=self._read, args=(popen,), daemon=True)
+        self.thread.start()
+
+    def _read(self, popen):
+        for raw in iter(popen.stdout.readline, b''):
+            text = raw.decode(errors='replace').rstrip('\n')
+            with self.lock:
+                self.lines.append((time.monotonic(), text))
+            self.file.write(text + '\n')
+            self.file.flush()
+
+    def after(self, t0: float, pattern: str):
+        """The first (wall, match) of ``pattern`` (a regex) in a line seen after ``t0``."""
+        with self.lock:
+            lines = list(self.lines)
+        for t, text in lines:
+            if t >= t0:
+                m = re.search(pattern, text)
+                if m:
+                    return t, m
+        return None
+
+    def all(self, pattern: str):
+        with self.lock:
+            lines = list(self.lines)
+        return [(t, m) for t, text in lines for m in [re.search(pattern, text)] if m]
+
+
+def pid_of(out: LauncherOutput, name: str, after: float = 0.0):
+    hit = None
+    for t, m in out.all(rf'\[ttcx_launch\] started {name} \(pid (\d+)\)'):
+        if t >= after:
+            hit = (t, int(m.group(1)))
+    return hit
+
+
+def wait_until(cond, timeout: float, poll: float = 0.05):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        value = cond()
+        if value:
+            return value
+        time.sleep(poll)
+    return None
+
+
+def first_output(obs: Observer, name: str, t0: float):
+    """Wall time of the node's first publication after ``t0`` (None: none yet or none to
+    watch)."""
+    with obs.lock:
+        if name == 'predictor':
+            ts = [t for t, _ in obs.fused if t > t0]
+        elif name.startswith('controller_'):
+            cam = name[len('controller_'):]
+            ts = [t for t, c, _, _ in obs.actions if c == cam and t > t0]
+        else:
+            return None
+    return min(ts) if ts else None
+
+
+def watches_output(name: str) -> bool:
+    return name == 'predictor' or name.startswith('controller_')
+
+
+def kill_one(args, obs: Observer, out: LauncherOutput, popen, name: str, at_step: int) -> dict:
+    wait_until(lambda: obs.step() >= at_step or popen.poll() is not None, args.timeout)
+    hit = pid_of(out, name)
+    row = {'node': name, 'kill_step': obs.step()}
+    if popen.poll() is not None:
+        row['error'] = f'the run ended before step {at_step}'
+        return row
+    if hit is None:
+        row['error'] = 'no pid (node not started?)'
+        return row
+    t_pid, pid = hit
+    t0 = time.monotonic()
+    os.kill(pid, signal.SIGKILL)
+    row['pid'] = pid
+    if name == 'sumo_bridge':
+        return row
+    spawned = wait_until(lambda: pid_of(out, name, after=t0), args.back_timeout)
+    if spawned is None:
+        row['error'] = 'not respawned'
+        return row
+    t_spawn, new_pid = spawned
+    row['respawned_s'] = round(t_spawn - t0, 2)
+    log = wait_until(lambda: out.after(t_spawn, rf'^\[{name}\] '), args.back_timeout)
+    row['first_log_s'] = round(log[0] - t0, 2) if log else None
+    seen = wait_until(lambda: obs.in_graph(name) and time.monotonic(), args.back_timeout, 0.2)
+    row['in_graph_s'] = round(seen - t0, 2) if seen else None
+    if watches_output(name):
+        pub = wait_until(lambda: first_output(obs, name, t_spawn), args.back_timeout)
+        row['first_output_s'] = round(pub - t0, 2) if pub else None
+    if name.startswith('controller_'):
+        res = wait_until(lambda: out.after(t_spawn, rf'^\[{name}\] .*resumed the policy from '
+                                                    r'\S+ at step (\d+)'), 5.0)
+        row['resumed_at_step'] = int(res[1].group(1)) if res else None
+    row['back_step'] = obs.step()
+    row['_t0'], row['_t_spawn'] = t0, t_spawn
+    return row
+
+
+def analyse(args, obs: Observer, out: LauncherOutput, rows: list, run_dir: Path, code: int):
+    import numpy as np
+    with obs.lock:
+        truth = dict(obs.truth)
+        fused = list(obs.fused)
+        actions = list(obs.actions)
+    steps = sorted(truth)
+    timeouts = [(t, int(m.group(1)), m.group(2)) for t, m in
+                out.all(r'^\[sumo_bridge\] .*step (\d+): no decision from cameras (\[[^\]]*\])')]
+    ends = [r.get('_t0') for r in rows[1:]] + [float('inf')]
+    for row, t_end in zip(rows, ends):
+        t0, t_spawn = row.pop('_t0', None), row.pop('_t_spawn', None)
+        if t0 is None:
+            continue
+        window = [s for s in steps if t0 <= truth[s] < t_end]
+        gaps = np.diff([t0] + [truth[s] for s in window]) if window else np.array([])
+        row['stall_s'] = round(float(gaps.max()), 2) if gaps.size else None
+        back = max(row.get(k) or 0.0 for k in ('in_graph_s', 'first_output_s'))
+        row['back_s'] = back
+        row['steps_until_back'] = sum(1 for s in window if truth[s] <= t0 + back)
+        row['lockstep_timeouts'] = sum(1 for t, _, _ in timeouts if t0 <= t < t_end)
+        row['timeout_steps'] = [s for t, s, _ in timeouts if t0 <= t < t_end]
+        name = row['node']
+        if name.startswith('controller_'):
+            cam = name[len('controller_'):]
+            # the old instance's actions all arrive before the new one is started
+            old = {s: k for t, c, s, k in actions if c == cam and t < t_spawn}
+            new = [(s, k) for t, c, s, k in actions if c == cam and t >= t_spawn]
+            row['last_decided_step'] = last = max(old) if old else None
+            row['repeated_actions'] = sum(1 for s, k in new if old.get(s) == k)
+            row['conflicting_actions'] = sum(1 for s, k in new if s in old and old[s] != k)
+            row['decided_twice'] = len(new) - len({s for s, _ in new})
+            resumed = row.get('resumed_at_step')
+            # killed after saving a decision but before it was heard: the new instance sends
+            # that saved decision (step resumed - 1) again
+            row['resent_unsent_step'] = resumed is not None and last is not None and \
+                resumed == last + 2 and any(s == resumed - 1 for s, _ in new)
+            row['resumed_ok'] = resumed is not None and last is not None and (
+                resumed == last + 1 or row['resent_unsent_step'])
+        if name == 'predictor':
+            before = {s for t, s in fused if t < t0}
+            after = [s for t, s in fused if t0 <= t < t_end]
+            row['fused_republished'] = len(set(after) & before)
+    summary = {}
+    trace_file = run_dir / 'trace.npz'
+    if trace_file.is_file():
+        tr = np.load(trace_file)
+        have = set(int(s) for s in tr['steps'])
+        last = max(steps) if steps else -1
+        summary['monitor_steps'] = len(have)
+        summary['monitor_missing_steps'] = sorted(set(range(last + 1)) - have)
+        summary['monitor_missing_orientations'] = {
+            k[len('orientation_'):]: int((tr[k] < 0).sum()) for k in tr.files
+            if k.startswith('orientation_')}
+    else:
+        summary['monitor_steps'] = None
+    bridge_done = out.all(r'^\[sumo_bridge\] .*done: (\d+) steps.*lockstep timeouts (\d+), '
+                          r'rejected tilts (\d+)')
+    expected = int(round(args.minutes))
+    summary.update({
+        'launcher_exit': code, 'expected_steps': expected, 'steps_seen': len(steps),
+        'bridge_finished': bool(bridge_done),
+        'bridge_lockstep_timeouts': int(bridge_done[-1][1].group(2)) if bridge_done else None,
+        'bridge_rejected_tilts': int(bridge_done[-1][1].group(3)) if bridge_done else None,
+        'stop': [m.group(1) for _, m in out.all(r'\[ttcx_launch\] stopped: (.*)')],
+        # nodes the launcher saw die during the run (each killed one once; anything else is a
+        # crash the drill did not cause), and nodes that did not stop cleanly at shutdown
+        'died': [m.group(1) for _, m in out.all(r'\[ttcx_launch\] (?:ERROR: )?(\w+) died '
+                                                 r'unexpectedly')],
+        'unclean_teardown': [m.group(1) for _, m in out.all(
+            r'\[ttcx_launch\] ERROR: (\w+) did not shut down cleanly')]})
+    return summary
+
+
+def markdown(args, rows, summary, command: str) -> str:
+    cols = [('node', 'killed'), ('kill_step', 'at step'), ('respawned_s', 'respawn [s]'),
+            ('first_log_s', 'first log [s]'), ('in_graph_s', 'in graph [s]'),
+            ('first_output_s', 'first output [s]'), ('stall_s', 'longest stall [s]'),
+            ('steps_until_back', 'steps until back'),
+            ('lockstep_timeouts', 'lockstep timeouts'), ('lost', 'lost / notes')]
+    lines = [f'`{command}`', '',
+             '| ' + ' | '.join(c[1] for c in cols) + ' |',
+             '|' + '---|' * len(cols)]
+    for r in rows:
+        notes = []
+        if 'resumed_at_step' in r:
+            notes.append(f"resumed its policy at step {r['resumed_at_step']}"
+                         + (' (= last decision + 1)' if r.get('resumed_ok') else ' (NOT '
+                            f"last decision + 1 = {(r.get('last_decided_step') or 0) + 1})"))
+            if r.get('resent_unsent_step'):
+                notes.append(f"its decision for step {r['resumed_at_step'] - 1} was saved but "
+                             'not heard before the kill: sent by the new instance')
+            notes.append(f"re-sent its last decision {r.get('repeated_actions', 0)}x, "
+                         f"{r.get('conflicting_actions', 0) + r.get('decided_twice', 0)} step(s)"
+                         ' decided twice')
+        if 'fused_republished' in r:
+            notes.append(f"{r['fused_republished']} old step(s) re-fused from the replay")
+        if r.get('timeout_steps'):
+            notes.append(f"cameras kept their orientation at steps {r['timeout_steps']}")
+        if r['node'] == 'sumo_bridge':
+            notes.append('required node: the graph shut down (run ended by design); '
+                         f"launcher exit {summary['launcher_exit']}, monitor kept "
+                         f"{summary.get('monitor_steps')} steps")
+        if r.get('error'):
+            notes.append(f"ERROR: {r['error']}")
+        r = dict(r, lost='; '.join(notes))
+        lines.append('| ' + ' | '.join('' if r.get(k) is None else str(r.get(k))
+                                       for k, _ in cols) + ' |')
+    miss = summary.get('monitor_missing_steps')
+    lines += ['', f"Run: {summary['steps_seen']} of {summary['expected_steps']} steps seen; "
+              f"bridge finished: {summary['bridge_finished']}, lockstep timeouts "
+              f"{summary['bridge_lockstep_timeouts']}, rejected tilts "
+              f"{summary['bridge_rejected_tilts']}; monitor trace: {summary.get('monitor_steps')}"
+              f" steps, missing {len(miss) if miss is not None else '?'}"
+              f" ({miss if miss else 'none'}), camera orientations missing per camera "
+              f"{summary.get('monitor_missing_orientations')}.", '']
+    return '\n'.join(lines)
+
+
+def main(argv=None) -> int:
+    args = parse_args(argv)
+    from ttcx_launch import pick_domain
+    run_dir = (args.out or ROOT / 'runs' / time.strftime('fault-drill-%Y%m%d-%H%M%S')).resolve()
+    run_dir.mkdir(parents=True, exist_ok=True)
+    domain = pick_domain()
+    os.environ['ROS_DOMAIN_ID'] = str(domain)
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    nodes = [n.strip() for n in args.nodes.split(',') if n.strip()]
+    if 'sumo_bridge' in nodes:
+        nodes = [n for n in nodes if n != 'sumo_bridge'] + ['sumo_bridge']
+    cmd = [sys.executable, str(ROOT / 'scripts/ttcx_launch.py'),
+           str(ROOT / 'graphs/flatbush.yaml'), '--respawn', '--domain-id', str(domain),
+           '--log-dir', str(run_dir),
+           '--num-cameras', str(args.num_cameras), '--seed', str(args.seed),
+           '--arg', f'begin_min={args.begin_min}',
+           '--arg', f'end_min={args.begin_min + args.minutes}',
+           '--arg', f'model={args.model}', '--arg', f'policy={args.policy}',
+           # the bridge starts once the monitor and this drill's observer both hear the truth
+           '--set', 'sumo_bridge.min_truth_subscribers=2']
+    if args.lockstep_timeout is not None:
+        cmd += ['--set', f'sumo_bridge.lockstep_timeout_s={float(args.lockstep_timeout)}']
+    print(f'[fault_drill] {" ".join(cmd)}', flush=True)
+    obs = Observer()
+    popen = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                             stdin=subprocess.DEVNULL, start_new_session=True)
+    out = LauncherOutput(popen, run_dir / 'launcher.log')
+    rows = []
+    code = None
+    try:
+        target = args.first_kill_step
+        for name in nodes:
+            if popen.poll() is not None:
+                break
+            print(f'[fault_drill] killing {name} at step >= {target}', flush=True)
+            row = kill_one(args, obs, out, popen, name, target)
+            print(f'[fault_drill] {json.dumps({k: v for k, v in row.items() if k[0] != "_"})}',
+                  flush=True)
+            rows.append(row)
+            target = row.get('back_step', row['kill_step']) + args.gap_steps
+        try:
+            code = popen.wait(timeout=max(1.0, args.timeout))
+        except subprocess.TimeoutExpired:
+            os.killpg(popen.pid, signal.SIGINT)
+            code = popen.wait(timeout=60)
+    finally:
+        if popen.poll() is None:
+            os.killpg(popen.pid, signal.SIGINT)
+            popen.wait(timeout=60)
+        out.thread.join(timeout=5)
+        obs.close()
+    summary = analyse(args, obs, out, rows, run_dir, code)
+    command = 'python scripts/fault_drill.py ' + ' '.join(argv if argv is not None
+                                                         else sys.argv[1:])
+    report = {'command': command, 'kills': rows, 'run': summary}
+    (run_dir / 'drill.json').write_text(json.dumps(report, indent=1))
+    md = markdown(args, rows, summary, command.strip())
+    (run_dir / 'drill.md').write_text(md)
+    print(md, flush=True)
+    bridge_killed = 'sumo_bridge' in nodes
+    ok = all(not r.get('error') for r in rows)
+    ok = ok and sorted(summary['died']) == sorted(n for n in nodes if n != 'sumo_bridge')
+    # a surviving node's native crash while the graph is torn down (seen once with Fast DDS
+    # after a peer was SIGKILLed) is reported, not failed: the run itself was complete
+    clean = code == 0 or (code == 1 and summary['unclean_teardown'])
+    ok = ok and (summary['bridge_finished'] and clean if not bridge_killed
+                 else not summary['bridge_finished'])
+    print(f'[fault_drill] {"OK" if ok else "FAILED"}; report in {run_dir}/drill.json, drill.md',
+          flush=True)
+    return 0 if ok else 1
+
+
+if __name__ == '__main__':
+    sys.exit(main())

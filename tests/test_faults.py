@@ -1,0 +1,50 @@
+"""Faults (issue 7): kill -9 a controller and the predictor during a short lockstep Flatbush run
+(persistence forecaster, PiCOL) with ``--respawn``: the run completes every step, the respawned
+controller resumes its saved policy and decides no step twice, the bridge waits for the
+respawned nodes within its lockstep timeout, and every other node keeps running."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from conftest import ROOT
+
+MINUTES = 10
+
+
+@pytest.mark.timeout(420)
+def test_killed_controller_and_predictor_recover_within_the_lockstep(tmp_path):
+    out = tmp_path / 'drill'
+    cmd = [sys.executable, str(ROOT / 'scripts/fault_drill.py'), '--minutes', str(MINUTES),
+           '--nodes', 'controller_2,predictor', '--first-kill-step', '2', '--gap-steps', '1',
+           # longer than a respawn takes (~3 s idle, 10-20 s under load): nothing times out
+           '--lockstep-timeout', '60', '--policy', 'picol', '--out', str(out),
+           '--timeout', '300']
+    res = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, timeout=400)
+    log = res.stdout.decode(errors='replace')
+    assert res.returncode == 0, log[-6000:]
+    report = json.loads((out / 'drill.json').read_text())
+    ctrl, pred = report['kills']
+    run = report['run']
+    assert ctrl['node'] == 'controller_2' and pred['node'] == 'predictor'
+    # the run completed every step, none lost in the monitor's trace
+    assert run['bridge_finished'] and run['steps_seen'] == MINUTES, log[-6000:]
+    assert run['monitor_steps'] == MINUTES and run['monitor_missing_steps'] == []
+    assert set(run['monitor_missing_orientations'].values()) == {0}
+    # the bridge waited for the respawned nodes instead of stepping without them
+    assert run['bridge_lockstep_timeouts'] == 0, log[-6000:]
+    assert ctrl['lockstep_timeouts'] == 0 and pred['lockstep_timeouts'] == 0
+    # the controller resumed its policy right after its last decision, decided nothing twice
+    assert ctrl['resumed_ok'], ctrl
+    assert ctrl['decided_twice'] == 0 and ctrl['conflicting_actions'] == 0, ctrl
+    assert ctrl['first_output_s'] is not None and pred['first_output_s'] is not None
+    # only the two killed nodes died (once each) and were restarted; the rest kept running
+    assert sorted(run['died']) == ['controller_2', 'predictor'], run
+    launcher = (out / 'launcher.log').read_text()
+    for name in ('sumo_bridge', 'monitor', 'route_planner', 'controller_1', 'controller_3'):
+        assert launcher.count(f'started {name} (pid') == 1, name
+    for name in ('controller_2', 'predictor'):
+        assert launcher.count(f'started {name} (pid') == 2, name
+    assert 'resumed the policy from' in (out / 'logs/controller_2.log').read_text()
