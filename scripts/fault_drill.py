@@ -74,7 +74,7 @@ class Observer:
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.node import Node
-        from ttcx_msgs.msg import CameraAction, LinkState, RouteRecommendation
+        from ttcx_msgs.msg import CameraAction, LinkForecast, LinkState, RouteRecommendation
         from ttcx_sim_bridge import ros_io
         rclpy.init()
         self.rclpy = rclpy
@@ -84,11 +84,13 @@ class Observer:
         self.fused = []  # (wall, step)
         self.actions = []  # (wall, camera, step, orientation)
         self.routes = []  # wall
+        self.forecasts = []  # (wall, step, warmup)
         q = ros_io.QOS_STEP
         self.node.create_subscription(LinkState, ros_io.TOPIC_GROUND_TRUTH, self._truth, q)
         self.node.create_subscription(LinkState, ros_io.TOPIC_FUSED_STATE, self._fused, q)
         self.node.create_subscription(CameraAction, ros_io.TOPIC_CAMERA_ACTIONS, self._action, q)
         self.node.create_subscription(RouteRecommendation, ros_io.TOPIC_ROUTE, self._route, q)
+        self.node.create_subscription(LinkForecast, ros_io.TOPIC_FORECAST, self._forecast, q)
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(self.node)
         self.running = True
@@ -114,6 +116,10 @@ class Observer:
     def _action(self, msg):
         with self.lock:
             self.actions.append((time.monotonic(), msg.camera_id, msg.step, msg.orientation))
+
+    def _forecast(self, msg):
+        with self.lock:
+            self.forecasts.append((time.monotonic(), msg.step, msg.warmup))
 
     def _route(self, _msg):
         with self.lock:
@@ -218,7 +224,8 @@ def kill_one(args, obs: Observer, out: LauncherOutput, popen, name: str, at_step
     t0 = time.monotonic()
     os.kill(pid, signal.SIGKILL)
     row['pid'] = pid
-    if name == 'sumo_bridge':
+    row['_t0'] = t0
+    if name == 'sumo_bridge':  # required: the launcher shuts the graph down
         return row
     spawned = wait_until(lambda: pid_of(out, name, after=t0), args.back_timeout)
     if spawned is None:
@@ -233,12 +240,12 @@ def kill_one(args, obs: Observer, out: LauncherOutput, popen, name: str, at_step
     if watches_output(name):
         pub = wait_until(lambda: first_output(obs, name, t_spawn), args.back_timeout)
         row['first_output_s'] = round(pub - t0, 2) if pub else None
+    row['back_step'] = obs.step()
     if name.startswith('controller_'):
         res = wait_until(lambda: out.after(t_spawn, rf'^\[{name}\] .*resumed the policy from '
                                                     r'\S+ at step (\d+)'), 5.0)
         row['resumed_at_step'] = int(res[1].group(1)) if res else None
-    row['back_step'] = obs.step()
-    row['_t0'], row['_t_spawn'] = t0, t_spawn
+    row['_t_spawn'] = t_spawn
     return row
 
 
@@ -248,13 +255,17 @@ def analyse(args, obs: Observer, out: LauncherOutput, rows: list, run_dir: Path,
         truth = dict(obs.truth)
         fused = list(obs.fused)
         actions = list(obs.actions)
+        forecasts = list(obs.forecasts)
     steps = sorted(truth)
     timeouts = [(t, int(m.group(1)), m.group(2)) for t, m in
                 out.all(r'^\[sumo_bridge\] .*step (\d+): no decision from cameras (\[[^\]]*\])')]
-    ends = [r.get('_t0') for r in rows[1:]] + [float('inf')]
+    ends = [r.get('_t0') or float('inf') for r in rows[1:]] + [float('inf')]
     for row, t_end in zip(rows, ends):
         t0, t_spawn = row.pop('_t0', None), row.pop('_t_spawn', None)
-        if t0 is None:
+        if row['node'] == 'sumo_bridge' and t0 is not None:
+            row['steps_after_kill'] = sum(1 for s in steps if truth[s] >= t0)
+            continue
+        if t0 is None or t_spawn is None:
             continue
         window = [s for s in steps if t0 <= truth[s] < t_end]
         gaps = np.diff([t0] + [truth[s] for s in window]) if window else np.array([])
@@ -285,6 +296,12 @@ def analyse(args, obs: Observer, out: LauncherOutput, rows: list, run_dir: Path,
             before = {s for t, s in fused if t < t0}
             after = [s for t, s in fused if t0 <= t < t_end]
             row['fused_republished'] = len(set(after) & before)
+            # forecasts for steps after the kill that the respawned predictor made in warm-up
+            # (its history is what the observations' replay still held)
+            was_warm = any(not w for t, s, w in forecasts if t < t0)
+            row['forecasts_in_warmup_after'] = sum(
+                1 for t, s, w in forecasts if t0 <= t < t_end and s >= row['kill_step'] and w) \
+                if was_warm else None
     summary = {}
     trace_file = run_dir / 'trace.npz'
     if trace_file.is_file():
@@ -339,6 +356,9 @@ def markdown(args, rows, summary, command: str) -> str:
                          ' decided twice')
         if 'fused_republished' in r:
             notes.append(f"{r['fused_republished']} old step(s) re-fused from the replay")
+            if r.get('forecasts_in_warmup_after'):
+                notes.append(f"{r['forecasts_in_warmup_after']} forecast(s) in warm-up again "
+                             '(history lost)')
         if r.get('timeout_steps'):
             notes.append(f"cameras kept their orientation at steps {r['timeout_steps']}")
         if r['node'] == 'sumo_bridge':

@@ -11,14 +11,14 @@ import pytest
 
 from conftest import ROOT
 
-MINUTES = 10
+MINUTES = 12
 
 
 @pytest.mark.timeout(420)
 def test_killed_controller_and_predictor_recover_within_the_lockstep(tmp_path):
     out = tmp_path / 'drill'
     cmd = [sys.executable, str(ROOT / 'scripts/fault_drill.py'), '--minutes', str(MINUTES),
-           '--nodes', 'controller_2,predictor', '--first-kill-step', '2', '--gap-steps', '1',
+           '--nodes', 'predictor,controller_2', '--first-kill-step', '2', '--gap-steps', '1',
            # longer than a respawn takes (~3 s idle, 10-20 s under load): nothing times out
            '--lockstep-timeout', '60', '--policy', 'picol', '--out', str(out),
            '--timeout', '300']
@@ -26,9 +26,11 @@ def test_killed_controller_and_predictor_recover_within_the_lockstep(tmp_path):
     log = res.stdout.decode(errors='replace')
     assert res.returncode == 0, log[-6000:]
     report = json.loads((out / 'drill.json').read_text())
-    ctrl, pred = report['kills']
+    pred, ctrl = report['kills']
     run = report['run']
     assert ctrl['node'] == 'controller_2' and pred['node'] == 'predictor'
+    # (the bridge's last step waits for nobody: a kill there would lose its fused state)
+    assert ctrl['kill_step'] < MINUTES - 2, report['kills']
     # the run completed every step, none lost in the monitor's trace
     assert run['bridge_finished'] and run['steps_seen'] == MINUTES, log[-6000:]
     assert run['monitor_steps'] == MINUTES and run['monitor_missing_steps'] == []
@@ -41,7 +43,7 @@ def test_killed_controller_and_predictor_recover_within_the_lockstep(tmp_path):
     assert ctrl['decided_twice'] == 0 and ctrl['conflicting_actions'] == 0, ctrl
     assert ctrl['first_output_s'] is not None and pred['first_output_s'] is not None
     # only the two killed nodes died (once each) and were restarted; the rest kept running
-    assert sorted(run['died']) == ['controller_2', 'predictor'], run
+    assert run['died'] == ['predictor', 'controller_2'], run
     launcher = (out / 'launcher.log').read_text()
     for name in ('sumo_bridge', 'monitor', 'route_planner', 'controller_1', 'controller_3'):
         assert launcher.count(f'started {name} (pid') == 1, name

@@ -86,7 +86,7 @@ class Predictor(Node):
                                                ros_io.QOS_STEP)
         self.pub_fc = self.create_publisher(LinkForecast, ros_io.TOPIC_FORECAST, ros_io.QOS_STEP)
         self.create_subscription(CameraObservation, ros_io.TOPIC_OBSERVATIONS, self.on_observation,
-                                 ros_io.QOS_STEP)
+                                 ros_io.QOS_OBSERVATIONS)
         self.get_logger().info(f'network {self.net.name!r}: {len(self.net.links)} links; '
                                f'forecaster {self.model.name}, K={self.horizon}')
 

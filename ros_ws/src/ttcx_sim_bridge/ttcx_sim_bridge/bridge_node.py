@@ -143,7 +143,7 @@ class Bridge(Node):
         self.pub_truth = self.create_publisher(LinkState, ros_io.TOPIC_GROUND_TRUTH,
                                                ros_io.QOS_STEP)
         self.pub_obs = self.create_publisher(CameraObservation, ros_io.TOPIC_OBSERVATIONS,
-                                             ros_io.QOS_STEP)
+                                             ros_io.QOS_OBSERVATIONS)
         self.pub_cam = self.create_publisher(CameraState, ros_io.TOPIC_CAMERA_STATES,
                                              ros_io.QOS_STEP)
         try:

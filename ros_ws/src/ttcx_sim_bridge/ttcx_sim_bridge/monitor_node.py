@@ -48,7 +48,7 @@ class Monitor(Node):
         self.create_subscription(LinkState, ros_io.TOPIC_FUSED_STATE, self.on_fused,
                                  ros_io.QOS_STEP)
         self.create_subscription(CameraObservation, ros_io.TOPIC_OBSERVATIONS, self.on_obs,
-                                 ros_io.QOS_STEP)
+                                 ros_io.QOS_OBSERVATIONS)
         self.create_subscription(LinkState, ros_io.TOPIC_GROUND_TRUTH, self.on_truth,
                                  ros_io.QOS_STEP)
         self.create_subscription(LinkForecast, ros_io.TOPIC_FORECAST, self.on_forecast,

@@ -50,6 +50,13 @@ QOS_LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
 # 0.05-1.2 s here) still gets that step: the lockstep protocol never waits on a lost message.
 QOS_STEP = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST)
+# The observations as the bridge publishes them and the predictor and the monitor read them:
+# deeper, so that a respawned predictor rebuilds its forecast history from the replay (1000 = 166
+# steps of 6 cameras; STGP needs K x forecast_every = 60 steps) and a respawned monitor the
+# camera orientations since its last checkpoint. Compatible with QOS_STEP readers.
+QOS_OBSERVATIONS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                              durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                              history=HistoryPolicy.KEEP_LAST)
 # Rendered camera frames in lockstep: reliable, one control step of frames deep (60 s x 5 fps).
 QOS_FRAMES = QoSProfile(depth=400, reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
