@@ -259,6 +259,8 @@ def analyse(args, obs: Observer, out: LauncherOutput, rows: list, run_dir: Path,
     steps = sorted(truth)
     timeouts = [(t, int(m.group(1)), m.group(2)) for t, m in
                 out.all(r'^\[sumo_bridge\] .*step (\d+): no decision from cameras (\[[^\]]*\])')]
+    peer_waits = out.all(r'^\[controller_\w+\] .*no action from cameras .* within '
+                         r'peer_timeout_s')
     ends = [r.get('_t0') or float('inf') for r in rows[1:]] + [float('inf')]
     for row, t_end in zip(rows, ends):
         t0, t_spawn = row.pop('_t0', None), row.pop('_t_spawn', None)
@@ -275,6 +277,8 @@ def analyse(args, obs: Observer, out: LauncherOutput, rows: list, run_dir: Path,
         row['steps_until_back'] = sum(1 for s in window if truth[s] <= t0 + back)
         row['lockstep_timeouts'] = sum(1 for t, _, _ in timeouts if t0 <= t < t_end)
         row['timeout_steps'] = [s for t, s, _ in timeouts if t0 <= t < t_end]
+        # controllers that decided a step with a peer's action missing (its last known taken)
+        row['peer_timeouts'] = sum(1 for t, _ in peer_waits if t0 <= t < t_end)
         name = row['node']
         if name.startswith('controller_'):
             cam = name[len('controller_'):]
@@ -336,7 +340,7 @@ def analyse(args, obs: Observer, out: LauncherOutput, rows: list, run_dir: Path,
 def markdown(args, rows, summary, command: str) -> str:
     cols = [('node', 'killed'), ('kill_step', 'at step'), ('respawned_s', 'respawn [s]'),
             ('first_log_s', 'first log [s]'), ('in_graph_s', 'in graph [s]'),
-            ('first_output_s', 'first output [s]'), ('stall_s', 'longest stall [s]'),
+            ('first_output_s', 'first output [s]'), ('stall_s', 'bridge stalled [s]'),
             ('steps_until_back', 'steps until back'),
             ('lockstep_timeouts', 'lockstep timeouts'), ('lost', 'lost / notes')]
     lines = [f'`{command}`', '',
@@ -359,6 +363,9 @@ def markdown(args, rows, summary, command: str) -> str:
             if r.get('forecasts_in_warmup_after'):
                 notes.append(f"{r['forecasts_in_warmup_after']} forecast(s) in warm-up again "
                              '(history lost)')
+        if r.get('peer_timeouts'):
+            notes.append(f"{r['peer_timeouts']} controller decision(s) took a peer's last known "
+                         'orientation (peer_timeout_s)')
         if r.get('timeout_steps'):
             notes.append(f"cameras kept their orientation at steps {r['timeout_steps']}")
         if r['node'] == 'sumo_bridge':
