@@ -378,7 +378,13 @@ def launch(args, folder: Path, env) -> subprocess.Popen:
            str(ROOT / 'graphs/flatbush.yaml'),
            '--arg', f'seed={args.seed}', '--arg', f'begin_min={args.begin_min}',
            '--arg', f'end_min={args.begin_min + args.steps}', '--arg',
-           f'warmup_steps={args.warmup_steps}', '--log-dir', str(folder)]
+           f'warmup_steps={args.warmup_steps}', '--log-dir', str(folder),
+           # determinism must not hang on timing: a node slowed by the garbage (or a loaded
+           # machine) is waited for instead of timed out
+           '--set', 'sumo_bridge.lockstep_timeout_s=60.0',
+           '--set', 'predictor.step_timeout_s=60.0']
+    for c in range(1, 7):  # the Flatbush cameras' controllers wait for their peers likewise
+        cmd += ['--set', f'controller_{c}.peer_timeout_s=30.0']
     log = open(folder.with_suffix('.log'), 'w')
     return subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT,
                             start_new_session=True)

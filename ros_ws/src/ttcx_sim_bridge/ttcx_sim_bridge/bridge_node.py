@@ -144,7 +144,7 @@ class Bridge(Node):
         self.pub_truth = self.create_publisher(LinkState, ros_io.TOPIC_GROUND_TRUTH,
                                                ros_io.QOS_STEP)
         self.pub_obs = self.create_publisher(CameraObservation, ros_io.TOPIC_OBSERVATIONS,
-                                             ros_io.QOS_STEP)
+                                             ros_io.QOS_OBSERVATIONS)
         self.pub_cam = self.create_publisher(CameraState, ros_io.TOPIC_CAMERA_STATES,
                                              ros_io.QOS_STEP)
         try:
@@ -172,6 +172,7 @@ class Bridge(Node):
         self.published_at = None  # wall time the last step's observations went out
         self.latency_ms = []  # observations of step t -> every SetTilt of step t + 1
         self.rejected = 0
+        self.stale = 0  # lockstep: SetTilt for a step already taken, not applied
         self.timeouts = 0
         self.wall_start = None
         self.state = 'startup' if self.mode == 'lockstep' else 'run'
@@ -289,7 +290,8 @@ class Bridge(Node):
                 f' arrived {self.sim.total_arrived}, teleports {self.sim.total_teleports}, '
                 f'diverted {self.sim.diverted}, unroutable {self.sim.unroutable}, '
                 f'lockstep timeouts {self.timeouts}, '
-                f'rejected tilts {self.rejected}' + self._latency_text())
+                f'rejected tilts {self.rejected}, stale tilts {self.stale}'
+                + self._latency_text())
             # the last step must reach every reliable subscriber (recorders, the monitor)
             # before this process and its DDS writers are gone
             for pub in (self.pub_truth, self.pub_obs, self.pub_cam):
@@ -374,14 +376,23 @@ class Bridge(Node):
     def on_set_tilt(self, request, response):
         self.health.heard('set_tilt')
         if self.mode == 'lockstep' and request.step != self.sim.step:
-            # in lockstep a command belongs to the step being decided: any other is stale or
-            # forged, and applying it would make the run depend on when it arrived
+            # in lockstep a command belongs to the step being decided: one for a step already
+            # taken (its lockstep timeout passed, or a respawned controller catching up on
+            # replayed states) is stale, any other is forged; applying either would make the
+            # run depend on when it arrived, so the camera stays put
             response.accepted, response.result = False, SetTilt.Response.RESULT_INVALID
-            response.message = (f'command for step {request.step} while the twin decides step '
-                                f'{self.sim.step}')
             self.rejected += 1
-            self.health.reject('set_tilt: not for the step being decided',
-                               f': {response.message}')
+            if request.step < self.sim.step:
+                self.stale += 1
+                response.message = (f'stale: camera {request.camera_id} for step '
+                                    f'{request.step}, the twin is at step {self.sim.step}')
+                self.health.reject('set_tilt: stale (a step already taken)',
+                                   f': {response.message}')
+            else:
+                response.message = (f'command for step {request.step} while the twin decides '
+                                    f'step {self.sim.step}')
+                self.health.reject('set_tilt: not for the step being decided',
+                                   f': {response.message}')
             return response
         res = self.cameras.set_tilt(request.camera_id, request.orientation, self.sim.time_s,
                                     request.probabilities)

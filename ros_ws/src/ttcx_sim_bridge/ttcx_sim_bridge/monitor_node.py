@@ -8,6 +8,7 @@ a second ground truth / fused state / forecast for a step already recorded, is r
 log line and a counter (``/diagnostics``) and changes nothing in the trace.
 """
 
+import os
 from pathlib import Path
 import sys
 
@@ -27,6 +28,9 @@ class Monitor(Node):
         self.declare_parameter('output_dir', 'runs/latest', ParameterDescriptor(
             description='folder for summary.json and summary.png'))
         self.declare_parameter('title', '', ParameterDescriptor(description='plot title'))
+        self.declare_parameter('checkpoint_every', 20, ParameterDescriptor(
+            description='steps between saves of what was recorded (monitor_state.pkl in '
+                        'output_dir; a respawned monitor of the same run resumes it); 0 = never'))
         self.summary = None
         self.written = False
         self.health = NodeHealth(self, extra=lambda: {
@@ -42,12 +46,20 @@ class Monitor(Node):
         self.net = ros_io.network_or_exit(self, msg)
         self.index = self.net.link_index()
         self.summary = RunSummary(link_ids=list(self.net.link_ids), step_s=self.net.step_s)
+        self.run_id = os.environ.get('TTCX_RUN_ID', '')
+        self.state_file = Path(self.get_parameter('output_dir').value) / 'monitor_state.pkl'
+        why = self.summary.load_state(self.state_file, self.run_id)
+        if not why:
+            self.get_logger().info(f'resumed {len(self.summary.truth)} recorded steps from '
+                                   f'{self.state_file}')
+        elif why != 'no saved state':
+            self.get_logger().warn(f'{self.state_file}: {why}; starting fresh')
         # subscribed once the network is known; the bridge can wait for this ground-truth
         # subscriber (min_truth_subscribers) so that no step is missed
         self.create_subscription(LinkState, ros_io.TOPIC_FUSED_STATE, self.on_fused,
                                  ros_io.QOS_STEP)
         self.create_subscription(CameraObservation, ros_io.TOPIC_OBSERVATIONS, self.on_obs,
-                                 ros_io.QOS_STEP)
+                                 ros_io.QOS_OBSERVATIONS)
         self.create_subscription(LinkState, ros_io.TOPIC_GROUND_TRUTH, self.on_truth,
                                  ros_io.QOS_STEP)
         self.create_subscription(LinkForecast, ros_io.TOPIC_FORECAST, self.on_forecast,
@@ -68,8 +80,16 @@ class Monitor(Node):
         stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
         order = lambda a: validate.in_order(msg.link_ids, self.index, a)  # noqa: E731
         self.summary.add_truth(msg.step, order(msg.volumes), stamp, order(msg.travel_times))
+        every = self.get_parameter('checkpoint_every').value
+        if every > 0 and msg.step % every == every - 1:
+            try:
+                self.summary.save_state(self.state_file, self.run_id)
+            except OSError as e:
+                self.get_logger().warn(f'{self.state_file}: {e}')
 
     def on_fused(self, msg: LinkState):
+        # the first wins (a respawned predictor re-fuses the steps replayed to it: refused as
+        # repeated)
         if not self._state_ok('fused_state', msg, self.summary.fused):
             return
         order = lambda a: validate.in_order(msg.link_ids, self.index, a)  # noqa: E731
