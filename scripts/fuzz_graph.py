@@ -351,6 +351,8 @@ class Fuzzer:
                   suppress_health_check=list(HealthCheck), phases=['generate'])
         @given(strategies(self.net))
         def one(item):
+            if state.get('done'):  # hypothesis still draws its examples: skip them fast
+                return
             while state['left'] <= 0:
                 self.spin(0.02)
                 if self.step > state['step']:  # a quota per step, steps skipped included
@@ -359,8 +361,10 @@ class Fuzzer:
                                                    else 1)
                     state['step'] = self.step
                 if self.step >= self.garbage_steps:
+                    state['done'] = True
                     return
-            if not self.send(*item):
+            if not self.send(*item):  # the service is gone: the run is over
+                state['done'] = True
                 return
             state['left'] -= 1
             state['n'] += 1
@@ -382,7 +386,9 @@ def launch(args, folder: Path, env) -> subprocess.Popen:
            # determinism must not hang on timing: a node slowed by the garbage (or a loaded
            # machine) is waited for instead of timed out
            '--set', 'sumo_bridge.lockstep_timeout_s=60.0',
-           '--set', 'predictor.step_timeout_s=60.0']
+           '--set', 'predictor.step_timeout_s=60.0',
+           # slow enough that each step's share of the garbage goes out during the step
+           '--set', f'sumo_bridge.lockstep_min_step_s={args.min_step_s}']
     for c in range(1, 7):  # the Flatbush cameras' controllers wait for their peers likewise
         cmd += ['--set', f'controller_{c}.peer_timeout_s=30.0']
     log = open(folder.with_suffix('.log'), 'w')
@@ -420,20 +426,6 @@ def run_graph(args, net, folder: Path, total: int):
     return proc.returncode, dict(np.load(trace)) if trace.is_file() else None, report
 
 
-def differences(a, b):
-    import numpy as np
-    bad = sorted(set(a) ^ set(b))
-    for k in set(a) & set(b):
-        x, y = np.asarray(a[k]), np.asarray(b[k])
-        if x.shape != y.shape:
-            bad.append(f'{k} (shape {x.shape} vs {y.shape})')
-        elif x.dtype.kind == 'f':
-            if not np.allclose(x, y, rtol=1e-9, atol=1e-9, equal_nan=True):
-                bad.append(k)
-        elif not np.array_equal(x, y):
-            bad.append(k)
-    return bad
-
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
@@ -446,10 +438,16 @@ def main(argv=None) -> int:
     ap.add_argument('--seed', type=int, default=3)
     ap.add_argument('--warmup-steps', type=int, default=4)
     ap.add_argument('--rate', type=float, default=400.0, help='garbage messages per second, max')
+    ap.add_argument('--min-step-s', type=float, default=None,
+                    help="the bridge's lockstep_min_step_s in both runs (default: what a "
+                         "step's share of the garbage needs at --rate)")
     ap.add_argument('--timeout-s', type=float, default=900.0)
     ap.add_argument('--out', default='', help='folder for the runs (default: a temp folder)')
     args = ap.parse_args(argv)
     args.garbage_steps = max(1, int(args.steps * args.garbage_share))
+    if args.min_step_s is None:  # the time one step's quota takes at --rate, with a margin
+        args.min_step_s = round(2.0 * math.ceil(args.messages / args.garbage_steps) / args.rate,
+                                3)
     from ttcx_sim_bridge.network import load_network
     net = load_network('flatbush')
     cams = [c.camera_id for c in net.cameras]
@@ -462,7 +460,9 @@ def main(argv=None) -> int:
             expected[node] = expected.get(node, 0) + k
     counted = {node: rep1['rejected_total'].get(node, 0) - rep0['rejected_total'].get(node, 0)
                for node in expected}
-    diff = differences(clean, fuzzed) if clean is not None and fuzzed is not None else ['no trace']
+    from ttcx_sim_bridge.monitor import trace_differences
+    diff = trace_differences(clean, fuzzed) if clean is not None and fuzzed is not None \
+        else ['no trace']
     result = {'clean': rep0, 'fuzzed': rep1, 'expected_rejections': expected,
               'counted_rejections': counted, 'trace_differences': diff,
               'steps': int(len(clean['steps'])) if clean is not None else 0,

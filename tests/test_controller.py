@@ -13,25 +13,12 @@ import pytest
 import rclpy
 from ttcx_msgs.msg import CameraAction, LinkState
 from ttcx_sim_bridge import ros_io
+from ttcx_sim_bridge.monitor import trace_differences
 
 from conftest import ROOT
 
 LAUNCH = [sys.executable, str(ROOT / 'scripts/ttcx_launch.py'), str(ROOT / 'graphs/flatbush.yaml')]
 
-
-def differences(a, b):
-    """Keys of two traces that differ (floats to 1e-9)."""
-    bad = sorted(set(a) ^ set(b))
-    for k in set(a) & set(b):
-        x, y = np.asarray(a[k]), np.asarray(b[k])
-        if x.shape != y.shape:
-            bad.append(f'{k} (shape {x.shape} vs {y.shape})')
-        elif x.dtype.kind == 'f':
-            if not np.allclose(x, y, rtol=1e-9, atol=1e-9, equal_nan=True):
-                bad.append(k)
-        elif not np.array_equal(x, y):
-            bad.append(k)
-    return bad
 
 
 @pytest.mark.parametrize('variant', ['network', 'route'])
@@ -57,7 +44,7 @@ def test_in_process_and_graph_runs_of_one_seed_are_the_same(spawn, ros_env, tmp_
     assert 'lockstep timeouts 0' in text and 'peer_timeout_s' not in text, text
     graph = dict(np.load(tmp_path / 'g' / 'trace.npz'))
     assert len(graph['steps']) == 20
-    assert differences(inproc, graph) == []
+    assert trace_differences(inproc, graph) == []
     orient = np.array([graph[f'orientation_{c}'] for c in '123456'])
     assert len({tuple(col) for col in orient.T[8:]}) > 1  # PiCOL moved the cameras
     if variant == 'route':

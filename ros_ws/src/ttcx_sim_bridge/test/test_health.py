@@ -100,15 +100,24 @@ def test_unknown_status_links_may_be_nan_and_the_truth_may_be_closed():
 def test_observations_and_actions_are_checked_against_the_cameras():
     cam = NET.cameras[0]
     ids = list(cam.orientations[0].link_ids)
+    m = len(ids)
     obs = CameraObservation(camera_id=cam.camera_id, step=1, interval_s=60.0, orientation=0,
-                            link_ids=ids)
+                            link_ids=ids, volumes=[600.0] * m, speeds=[float('nan')] * m,
+                            counts=[10] * m)
     assert validate.observation_cause(obs, NET) == ''
+    obs.volumes = [float('nan')] * m
+    assert validate.observation_cause(obs, NET) == 'non-finite or negative volume'
+    obs.volumes, obs.speeds = [600.0] * m, [float('inf')] * m
+    assert validate.observation_cause(obs, NET) == 'invalid speed'
+    obs.speeds = [10.0] * (m + 1)
+    assert validate.observation_cause(obs, NET) == 'array length mismatch'
+    obs.speeds = [10.0] * m
     obs.orientation = cam.num_orientations
     assert validate.observation_cause(obs, NET) == 'orientation out of range'
     obs.orientation, obs.camera_id = 0, 'nope'
     assert validate.observation_cause(obs, NET) == 'unknown camera'
     other = [lk for lk in NET.link_ids if lk not in ids][0]
-    obs.camera_id, obs.link_ids = cam.camera_id, [other]
+    obs.camera_id, obs.link_ids = cam.camera_id, [other] + ids[1:]
     assert validate.observation_cause(obs, NET) == 'link not covered by the orientation'
     act = CameraAction(camera_id=cam.camera_id, step=2, orientation=0, covered_link_ids=ids,
                        probabilities=[1.0] + [0.0] * (cam.num_orientations - 1))

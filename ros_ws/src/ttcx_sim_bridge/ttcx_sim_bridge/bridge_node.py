@@ -74,6 +74,9 @@ class Bridge(Node):
             description='free_run: simulated seconds per wall second; 0 = as fast as possible'))
         p('lockstep_timeout_s', 5.0, ParameterDescriptor(
             description='lockstep: wall seconds to wait for the controllers each step'))
+        p('lockstep_min_step_s', 0.0, ParameterDescriptor(
+            description='lockstep: at least this many wall seconds per step (a slower run for '
+                        'watching or for interleaving test input; the run itself is unchanged)'))
         p('startup_timeout_s', 60.0, ParameterDescriptor(
             description='lockstep: wall seconds to wait for predictor/controllers at start'))
         p('controllers', [''], ParameterDescriptor(
@@ -216,6 +219,8 @@ class Bridge(Node):
             missing = [c for c in self.expected if c not in self.decided]
             if missing and time.monotonic() < self.deadline:
                 return
+            if not missing and time.monotonic() < self.not_before:
+                return
             if missing:
                 self.timeouts += 1
                 self.get_logger().warn(f'step {self.sim.step}: no decision from cameras '
@@ -234,8 +239,9 @@ class Bridge(Node):
                 and truth >= self.get_parameter('min_truth_subscribers').value)
 
     def _do_step(self):
+        self.step_began = time.monotonic()
         if self.wall_start is None:
-            self.wall_start = time.monotonic()
+            self.wall_start = self.step_began
         now = self.sim.time_s
         started, lifted = self.closures.apply(self.sim)
         for c in lifted:
@@ -301,6 +307,7 @@ class Bridge(Node):
             self.decided = set()
             self.state = 'wait'
             self.deadline = time.monotonic() + self.get_parameter('lockstep_timeout_s').value
+            self.not_before = self.step_began + self.get_parameter('lockstep_min_step_s').value
 
     def _render(self, t: float):
         """After each SUMO step: the rendered cameras' frames of the second that just ended."""

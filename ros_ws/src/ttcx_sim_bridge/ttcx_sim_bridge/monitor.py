@@ -180,6 +180,21 @@ class RunSummary:
         plt.close(fig)
 
 
+def trace_differences(a: Dict[str, np.ndarray], b: Dict[str, np.ndarray]) -> List[str]:
+    """Keys of two traces that differ (floats to 1e-9, NaN equal to NaN); [] = the same run."""
+    bad = sorted(set(a) ^ set(b))
+    for k in sorted(set(a) & set(b)):
+        x, y = np.asarray(a[k]), np.asarray(b[k])
+        if x.shape != y.shape:
+            bad.append(f'{k} (shape {x.shape} vs {y.shape})')
+        elif x.dtype.kind == 'f':
+            if not np.allclose(x, y, rtol=1e-9, atol=1e-9, equal_nan=True):
+                bad.append(k)
+        elif not np.array_equal(x, y):
+            bad.append(k)
+    return bad
+
+
 def hourly_rows(trace: Dict[str, np.ndarray]) -> List[Dict]:
     """The hourly metrics (module docstring) of a trace (``RunSummary.trace()`` / trace.npz)."""
     step_s = float(trace['step_s'])
