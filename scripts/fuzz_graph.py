@@ -280,7 +280,8 @@ class Fuzzer:
         self.rclpy = rclpy
         self.node = rclpy.create_node('ttcx_fuzzer')
         self.net = net
-        self.quota, self.garbage_steps, self.period = quota, garbage_steps, 1.0 / rate_hz
+        self.quota, self.garbage_steps = quota, garbage_steps
+        self.period = 1.0 / rate_hz if rate_hz > 0 else 0.0  # 0: as fast as they are made
         self.rejected = {}  # node -> highest rejected_total heard
         self.step = -1
         # publishers are created at the first garbage (after step 0): the bridge counts the
@@ -368,7 +369,8 @@ class Fuzzer:
                 return
             state['left'] -= 1
             state['n'] += 1
-            self.spin(self.period)
+            self.spin(self.period) if self.period > 0 else \
+                self.rclpy.spin_once(self.node, timeout_sec=0.0)
         one()
         return state['n']
 
@@ -446,8 +448,8 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     args.garbage_steps = max(1, int(args.steps * args.garbage_share))
     if args.min_step_s is None:  # the time one step's quota takes at --rate, with a margin
-        args.min_step_s = round(2.0 * math.ceil(args.messages / args.garbage_steps) / args.rate,
-                                3)
+        args.min_step_s = round(2.0 * math.ceil(args.messages / args.garbage_steps) /
+                                (args.rate or 100.0), 3)
     from ttcx_sim_bridge.network import load_network
     net = load_network('flatbush')
     cams = [c.camera_id for c in net.cameras]
