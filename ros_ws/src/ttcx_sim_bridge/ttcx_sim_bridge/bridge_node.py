@@ -215,6 +215,10 @@ class Bridge(Node):
                                            'connected; starting anyway')
                 self.state = 'run'
             return
+        if self.state == 'final':
+            if set(self.expected) <= self.decided or time.monotonic() > self.deadline:
+                self._finish()
+            return
         if self.state == 'wait':
             missing = [c for c in self.expected if c not in self.decided]
             if missing and time.monotonic() < self.deadline:
@@ -228,6 +232,13 @@ class Bridge(Node):
                                        'orientation')
             self.state = 'run'
         self._do_step()
+
+    def _finish(self):
+        # the last step must reach every reliable subscriber (recorders, the monitor) before
+        # this process and its DDS writers are gone
+        for pub in (self.pub_truth, self.pub_obs, self.pub_cam):
+            pub.wait_for_all_acked(Duration(seconds=2.0))
+        raise SystemExit(0)
 
     def _peers_ready(self) -> bool:
         ctrl = self.count_publishers(ros_io.TOPIC_CAMERA_ACTIONS)
@@ -298,11 +309,15 @@ class Bridge(Node):
                 f'lockstep timeouts {self.timeouts}, '
                 f'rejected tilts {self.rejected}, stale tilts {self.stale}'
                 + self._latency_text())
-            # the last step must reach every reliable subscriber (recorders, the monitor)
-            # before this process and its DDS writers are gone
-            for pub in (self.pub_truth, self.pub_obs, self.pub_cam):
-                pub.wait_for_all_acked(Duration(seconds=2.0))
-            raise SystemExit(0)
+            if self.mode == 'lockstep':
+                # the controllers decide on the last step's fused state: once they have (or
+                # lockstep_timeout_s passed), that state has reached the monitor too, so the
+                # graph, which stops when this node exits, loses no step
+                self.decided = set()
+                self.state = 'final'
+                self.deadline = time.monotonic() + self.get_parameter('lockstep_timeout_s').value
+                return
+            self._finish()
         if self.mode == 'lockstep':
             self.decided = set()
             self.state = 'wait'
