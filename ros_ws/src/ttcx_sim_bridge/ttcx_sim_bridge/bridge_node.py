@@ -418,11 +418,7 @@ class Bridge(Node):
             return response
         res = self.cameras.set_tilt(request.camera_id, request.orientation, self.sim.time_s,
                                     request.probabilities)
-        response.accepted = res.accepted
-        response.result = res.result
-        response.message = res.message
-        response.slew_time_s = res.slew_time_s
-        response.covered_link_ids = list(res.links)
+        res.fill(response)
         if not res.accepted:
             self.rejected += 1
             self.health.reject(self._TILT_CAUSES.get(res.result, 'set_tilt: other'),

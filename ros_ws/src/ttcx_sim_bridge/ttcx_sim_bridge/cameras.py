@@ -41,6 +41,15 @@ class TiltResult:
     def accepted(self) -> bool:
         return self.result == OK
 
+    def fill(self, response):
+        """Copy into a ``SetTilt.Response`` (any PTC: simulated or real); :return: it."""
+        response.accepted = self.accepted
+        response.result = self.result
+        response.message = self.message
+        response.slew_time_s = self.slew_time_s
+        response.covered_link_ids = list(self.links)
+        return response
+
 
 def check_tilt_request(camera_id: str, orientation: int, num_orientations: int,
                        probabilities: Sequence[float]) -> Tuple[Optional[TiltResult], tuple]:

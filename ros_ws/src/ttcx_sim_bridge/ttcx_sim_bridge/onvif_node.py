@@ -163,11 +163,7 @@ class OnvifAdapter(Node):
             self.get_logger().warn(f'set_tilt rejected: {response.message}')
             return response
         res = cam.set_tilt(request.orientation, time.monotonic(), request.probabilities)
-        response.accepted = res.accepted
-        response.result = res.result
-        response.message = res.message
-        response.slew_time_s = res.slew_time_s
-        response.covered_link_ids = list(res.links)
+        res.fill(response)
         if not res.accepted:
             self.health.core.reject(f'set_tilt: result {res.result}')
             self.get_logger().warn(f'set_tilt rejected: {res.message}')
