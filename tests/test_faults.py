@@ -11,7 +11,7 @@ import pytest
 
 from conftest import ROOT
 
-MINUTES = 12
+MINUTES = 20  # room for the second kill after a slow predictor restart
 
 
 @pytest.mark.timeout(420)

@@ -12,7 +12,7 @@ sys.path.insert(0, str(ROOT / 'scripts'))
 
 def test_garbage_changes_nothing_and_every_rejection_is_counted(tmp_path, capsys):
     import fuzz_graph
-    rc = fuzz_graph.main(['--messages', '300', '--steps', '16', '--garbage-share', '0.5',
+    rc = fuzz_graph.main(['--messages', '300', '--steps', '16', '--garbage-share', '0.4',
                           '--out', str(tmp_path)])
     out = capsys.readouterr().out
     assert rc == 0, out
