@@ -16,15 +16,15 @@ args:
 cameras: ["1", "2", "3", "4", "5", "6"]
 nodes:
   - name: network
-    package: ttcx_sim_bridge
+    package: ttcx_core
     executable: network_node
-    params: [ttcx_sim_bridge/network.yaml]
+    params: [ttcx_core/network.yaml]
     parameters: {scenario: "${scenario}"}
     required: true
   - name: onvif_adapter
-    package: ttcx_sim_bridge
+    package: ttcx_onvif
     executable: onvif_adapter
-    params: [ttcx_sim_bridge/onvif_adapter.yaml]
+    params: [ttcx_onvif/onvif_adapter.yaml]
     parameters: {cameras_file: "${cameras_file}"}
     required: true     # a bad cameras file stops the graph (exit 2) with the reason
   - name: predictor

@@ -34,7 +34,7 @@ def cew_update(reps: int):
     """One Flatbush camera: decide() with feedback = loss vector, CEW/EXP3 update, draw."""
     from ttcx_controller.baselines import camera_rng
     from ttcx_controller.picol import Feedback, NetworkLoss, orientation_masks, PiCOL
-    from ttcx_sim_bridge.network import load_network
+    from ttcx_core.network import load_network
     net = load_network('flatbush')
     pol = PiCOL(orientation_masks(net, '1'), NetworkLoss(), camera_rng(0, '1'), epsilon=0.3,
                 warmup_steps=1)

@@ -72,7 +72,7 @@ def graph_counts(minutes: float, cameras=('1', '2', '4')):
     import tempfile
     import rclpy
     from ttcx_msgs.msg import CameraObservation
-    from ttcx_sim_bridge import ros_io
+    from ttcx_core.ros import ros_io
     sys.path.insert(0, str(ROOT / 'scripts'))
     from ttcx_launch import pick_domain
     os.environ['ROS_DOMAIN_ID'] = str(pick_domain())

@@ -77,7 +77,7 @@ def main():
     ap.add_argument('--out', type=Path, default=ROOT / 'runs/bench/predictor.json')
     a = ap.parse_args()
     torch.set_num_threads(1)
-    from ttcx_sim_bridge.network import load_network
+    from ttcx_core.network import load_network
     res = {'machine': f'{os.cpu_count()} cores, torch {torch.__version__}, 1 thread'}
     res['flatbush'] = bench(load_network('flatbush').link_adjacency(), a.n)
     res['grid_6x6'] = bench(grid_link_adjacency(6), a.n // 2)  # 120 links

@@ -30,7 +30,7 @@ sys.path.insert(0, str(ROOT / 'scripts'))
 
 
 def twin_day(meso: bool, begin_s: float, end_s: float, seed: int = 0):
-    from ttcx_sim_bridge.network import load_network
+    from ttcx_core.network import load_network
     from ttcx_sim_bridge.sumo_scenario import shipped_net_file
     from ttcx_sim_bridge.sumo_sim import SimConfig, SumoSim
     net = load_network('flatbush')
@@ -70,7 +70,7 @@ def ratio_case(kind: str, begin_s: float, hours: float):
 import json, sys, time
 sys.path.insert(0, {str(ROOT / 'scripts')!r})
 from bench_sim import bare_loop
-from ttcx_sim_bridge.network import load_network
+from ttcx_core.network import load_network
 from ttcx_sim_bridge.sumo_scenario import shipped_net_file
 from ttcx_sim_bridge.sumo_sim import SimConfig, SumoSim
 net = load_network('flatbush')

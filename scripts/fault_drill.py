@@ -75,7 +75,7 @@ class Observer:
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.node import Node
         from ttcx_msgs.msg import CameraAction, LinkForecast, LinkState, RouteRecommendation
-        from ttcx_sim_bridge import ros_io
+        from ttcx_core.ros import ros_io
         rclpy.init()
         self.rclpy = rclpy
         self.node = Node('fault_drill')

@@ -12,7 +12,7 @@ ground truth, in the first ``--garbage-share`` of the steps). It reports and che
 - counted rejections: per node, the rise of ``rejected_total`` on /diagnostics over the clean
   run equals the garbage delivered to it; every garbage service request was refused.
 
-What counts as garbage (every message is one ``ttcx_sim_bridge.validate`` or a node's own check
+What counts as garbage (every message is one ``ttcx_core.validate`` or a node's own check
 must refuse; well-formed data for a real camera and step would legitimately change the run, so
 it is never sent): each message starts from a plausible one (real cameras, links, steps near
 the run's) and carries at least one defect: NaN/Inf or negative volumes, infinite or negative
@@ -275,7 +275,7 @@ class Fuzzer:
         from diagnostic_msgs.msg import DiagnosticArray
         from ttcx_msgs.msg import CameraAction, CameraObservation, LinkForecast, LinkState
         from ttcx_msgs.srv import InjectIncident, PlanRoute, SetTilt
-        from ttcx_sim_bridge import ros_io
+        from ttcx_core.ros import ros_io
         rclpy.init()
         self.rclpy = rclpy
         self.node = rclpy.create_node('ttcx_fuzzer')
@@ -450,7 +450,7 @@ def main(argv=None) -> int:
     if args.min_step_s is None:  # the time one step's quota takes at --rate, with a margin
         args.min_step_s = round(2.0 * math.ceil(args.messages / args.garbage_steps) /
                                 (args.rate or 100.0), 3)
-    from ttcx_sim_bridge.network import load_network
+    from ttcx_core.network import load_network
     net = load_network('flatbush')
     cams = [c.camera_id for c in net.cameras]
     out = Path(args.out or tempfile.mkdtemp(prefix='ttcx-fuzz-'))

@@ -145,9 +145,9 @@ health() {
     python - <<'PY'
 import importlib, sys
 bad = []
-for m in ('rclpy', 'ttcx_msgs.msg', 'ttcx_msgs.srv', 'ttcx_sim_bridge.network_node',
+for m in ('rclpy', 'ttcx_msgs.msg', 'ttcx_msgs.srv', 'ttcx_core.ros.network_node',
           'ttcx_predictor.predictor_node', 'ttcx_controller.controller_node',
-          'ttcx_detector.detector_node', 'ttcx_record.recorder_node', 'ttcx_sim_bridge.onvif_node',
+          'ttcx_detector.detector_node', 'ttcx_record.recorder_node', 'ttcx_onvif.onvif_node',
           'numpy', 'yaml', 'torch', 'libsumo', 'cv2', 'onvif'):
     try:
         importlib.import_module(m)

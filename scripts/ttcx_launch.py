@@ -27,9 +27,9 @@ Graph file::
     use_sim_time: false
     nodes:
       - name: network             # node name (also its process and log prefix)
-        package: ttcx_sim_bridge
+        package: ttcx_core
         executable: network_node
-        params: [ttcx_sim_bridge/network.yaml]  # <package>/<file> = share/<package>/config/<file>,
+        params: [ttcx_core/network.yaml]  # <package>/<file> = share/<package>/config/<file>,
                                                 # or a path (relative to the graph file)
         parameters: {scenario: "${scenario}"}
         required: false           # true: when this node exits, the graph shuts down
@@ -483,7 +483,7 @@ def build_env(args) -> Dict[str, str]:
     # one id per launch: a respawned controller resumes its policy file only within its run
     env['TTCX_RUN_ID'] = f'{time.strftime("%Y%m%d-%H%M%S")}-{os.getpid()}'
     try:
-        from ttcx_sim_bridge.security import security_problem
+        from ttcx_core.security import security_problem
     except ImportError:  # the workspace is not built: the nodes will say so
         return env
     problem = security_problem(env)

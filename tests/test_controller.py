@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import rclpy
 from ttcx_msgs.msg import CameraAction, LinkState
-from ttcx_sim_bridge import ros_io
+from ttcx_core.ros import ros_io
 from ttcx_sim_bridge.monitor import trace_differences
 
 from conftest import ROOT
@@ -64,7 +64,7 @@ def controller_cmd(*params):
 
 def network_cmd():
     from ament_index_python.packages import get_package_prefix
-    return [os.path.join(get_package_prefix('ttcx_sim_bridge'), 'lib/ttcx_sim_bridge',
+    return [os.path.join(get_package_prefix('ttcx_core'), 'lib/ttcx_core',
                          'network_node')]
 
 
@@ -72,7 +72,7 @@ class Peer:
     """This test process as the predictor and the other cameras."""
 
     def __init__(self):
-        from ttcx_sim_bridge.network import load_network
+        from ttcx_core.network import load_network
         rclpy.init()
         self.node = rclpy.create_node('ttcx_test_peer')
         self.net = load_network('flatbush')

@@ -9,7 +9,7 @@ import cv2
 import numpy as np
 import rclpy
 from ttcx_msgs.msg import CameraObservation
-from ttcx_sim_bridge import ros_io
+from ttcx_core.ros import ros_io
 from ttcx_sim_bridge.render import Band, perspective_view, Renderer, RenderOptions, SyntheticRoad
 
 PRESETS = """presets:

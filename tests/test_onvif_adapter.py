@@ -15,9 +15,9 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from ttcx_msgs.msg import CameraState, NetworkDescription
 from ttcx_msgs.srv import SetTilt
-from ttcx_sim_bridge import ros_io
-from ttcx_sim_bridge.network import load_network
-from ttcx_sim_bridge.network_msgs import network_to_msg
+from ttcx_core.ros import ros_io
+from ttcx_core.network import load_network
+from ttcx_core.ros.network_msgs import network_to_msg
 
 from conftest import ROOT
 from helpers.onvif_endpoint import OnvifEndpoint
@@ -27,7 +27,7 @@ PASSWORD, WRONG = 'c0rrect-h0rse', 'wr0ng-batt3ry'
 
 def adapter_exe():
     from ament_index_python.packages import get_package_prefix
-    return os.path.join(get_package_prefix('ttcx_sim_bridge'), 'lib/ttcx_sim_bridge/onvif_adapter')
+    return os.path.join(get_package_prefix('ttcx_onvif'), 'lib/ttcx_onvif/onvif_adapter')
 
 
 class Graph:
@@ -277,8 +277,8 @@ def test_the_onvif_graph_moves_a_camera_from_its_controller(spawn, ros_env, tmp_
 def test_the_onvif_client_names_each_failure_without_the_password(monkeypatch):
     """onvif-zeep against the endpoint, in this process: what the camera says and what goes
     wrong on the wire become the core's CameraError kinds; a refused GotoPreset is a result."""
-    from ttcx_sim_bridge.onvif_camera import CameraError, cameras_from_dict, OnvifCamera
-    from ttcx_sim_bridge.onvif_client import make_client
+    from ttcx_onvif.onvif_camera import CameraError, cameras_from_dict, OnvifCamera
+    from ttcx_onvif.onvif_client import make_client
     ep = OnvifEndpoint(password=PASSWORD, presets={'1': 'a', '2': 'b', '3': 'c', '4': 'd'},
                        move_s=0.2)
     ep.start()

@@ -25,7 +25,7 @@ def test_the_launcher_refuses_enforce_without_dds_security(spawn, ros_env, tmp_p
 
 def test_a_node_refuses_permissive_without_dds_security(spawn, ros_env):
     from ament_index_python.packages import get_package_prefix
-    exe = os.path.join(get_package_prefix('ttcx_sim_bridge'), 'lib/ttcx_sim_bridge',
+    exe = os.path.join(get_package_prefix('ttcx_core'), 'lib/ttcx_core',
                        'network_node')
     proc, out = spawn([exe], secure_env(ros_env, 'Permissive'))
     assert proc.wait(timeout=30) == 2

@@ -5,9 +5,9 @@ args:
 cameras: ["1"]
 nodes:
   - name: network
-    package: ttcx_sim_bridge
+    package: ttcx_core
     executable: network_node
-    params: [ttcx_sim_bridge/network.yaml]
+    params: [ttcx_core/network.yaml]
     parameters: {scenario: "${scenario}"}
   - name: controller_${camera}
     per_camera: true

@@ -3,7 +3,7 @@
 <package format="3">
   <name>ttcx_sim_bridge</name>
   <version>0.1.0</version>
-  <description>TTC-X simulator bridge: scenario networks, the network server, the SUMO digital twin and the ONVIF adapter for real cameras.</description>
+  <description>TTC-X simulator bridge: the SUMO digital twin (scenarios, demand, simulated cameras, rendered frames), the bridge node and the run monitor.</description>
   <maintainer email="ttcx-dev@ttcx.org">TTC-X developers</maintainer>
   <license>Apache-2.0</license>
 
@@ -13,9 +13,8 @@
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
-  <exec_depend>ament_index_python</exec_depend>
-  <exec_depend>diagnostic_msgs</exec_depend>
-  <!-- onvif-zeep (PyPI; requirements/stack.txt): the ONVIF client of onvif_adapter -->
+  <exec_depend>ttcx_core</exec_depend>
+  <!-- eclipse-sumo / libsumo, OpenCV (PyPI; requirements/stack.txt): the twin and its frames -->
 
   <test_depend>python3-pytest</test_depend>
 

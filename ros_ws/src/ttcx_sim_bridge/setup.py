@@ -22,6 +22,9 @@ setup(
     packages=[package_name],
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        # ships scenarios: ttcx_core.network finds share/<package>/scenarios through this
+        ('share/ament_index/resource_index/ttcx_scenarios',
+         ['resource/scenarios_index/' + package_name]),
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', glob('config/*.yaml')),
         ('share/' + package_name + '/launch', glob('launch/*.launch.py')),
@@ -30,15 +33,13 @@ setup(
     zip_safe=True,
     maintainer='TTC-X developers',
     maintainer_email='ttcx-dev@ttcx.org',
-    description=('TTC-X simulator bridge: scenario networks, the network server, the SUMO '
-                 'digital twin and the ONVIF adapter for real cameras.'),
+    description=('TTC-X simulator bridge: the SUMO digital twin (scenarios, demand, simulated '
+                 'cameras, rendered frames), the bridge node and the run monitor.'),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'network_node = ttcx_sim_bridge.network_node:main',
             'sumo_bridge = ttcx_sim_bridge.bridge_node:main',
             'monitor = ttcx_sim_bridge.monitor_node:main',
-            'onvif_adapter = ttcx_sim_bridge.onvif_node:main',
         ],
     },
 )

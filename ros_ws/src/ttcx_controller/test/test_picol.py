@@ -11,7 +11,7 @@ from ttcx_controller.baselines import camera_rng, make_policy, PolicyConfig
 from ttcx_controller.picol import (coverage, Feedback, JointActions, LinkLoss, make_loss,
                                    NetworkLoss, od_subgraph, orientation_masks, PiCOL, regret,
                                    uncovered_share)
-from ttcx_sim_bridge.network import load_network
+from ttcx_core.network import load_network
 
 
 @pytest.fixture(scope='module')

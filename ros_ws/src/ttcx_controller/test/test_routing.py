@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from ttcx_controller.routing import drive, RoutePlanner, Trip
-from ttcx_sim_bridge.network import load_network
+from ttcx_core.network import load_network
 
 
 @pytest.fixture(scope='module')

@@ -9,7 +9,7 @@ taken at its last known orientation, counted and logged).
 
 Bad input is refused with a logged reason and a counter (``/diagnostics``) and the controller
 keeps its last good policy: a fused state with unknown links, wrong array lengths or NaN where a
-value is claimed (``ttcx_sim_bridge.validate``); another camera's action that the same module
+value is claimed (``ttcx_core.validate``); another camera's action that the same module
 refuses (unknown camera, an orientation it does not have, ...) or an action in this camera's name
 that it did not send; a policy file that does not parse or belongs to another camera, network,
 policy or task (then it starts fresh). A refused message changes nothing, with one exception
@@ -30,9 +30,10 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from ttcx_msgs.msg import CameraAction, LinkState, NetworkDescription
 from ttcx_msgs.srv import SetTilt
-from ttcx_sim_bridge import ros_io, validate
-from ttcx_sim_bridge.health import NodeHealth
-from ttcx_sim_bridge.network_msgs import in_network_order, network_from_msg
+from ttcx_core import validate
+from ttcx_core.ros import ros_io
+from ttcx_core.ros.health import NodeHealth
+from ttcx_core.ros.network_msgs import in_network_order, network_from_msg
 
 from . import persist
 from .baselines import camera_rng, make_policy, PolicyConfig, POLICIES

@@ -402,7 +402,7 @@ def _plot_link(traces: Dict[str, Dict], base: EpisodeSpec, out: Path):
     name = 'picol_3' if 'picol_3' in traces else next(iter(traces))
     tr = traces[name]
     if 'orientation_1' in tr:
-        from ttcx_sim_bridge.network import load_network
+        from ttcx_core.network import load_network
         net = load_network(base.scenario)
         cam = net.camera('1')
         cam_links = [lid for o in cam.orientations for lid in o.link_ids]
@@ -643,7 +643,7 @@ def main(argv=None) -> int:
     out = (a.out or Path('runs') / f'exp-{exp}').resolve()
     out.mkdir(parents=True, exist_ok=True)
     seeds = list(range(a.first_seed, a.first_seed + a.seeds))
-    from ttcx_sim_bridge.network import load_network
+    from ttcx_core.network import load_network
     net = load_network(base.scenario)
     results = run_all(exp, base, seeds, names, out, a.graph, a.workers, a.reuse)
     if exp == 'network':

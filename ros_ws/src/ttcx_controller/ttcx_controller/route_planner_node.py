@@ -19,9 +19,10 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from ttcx_msgs.msg import LinkState, NetworkDescription, RouteRecommendation
 from ttcx_msgs.srv import PlanRoute
-from ttcx_sim_bridge import ros_io, validate
-from ttcx_sim_bridge.health import NodeHealth
-from ttcx_sim_bridge.network_msgs import in_network_order
+from ttcx_core import validate
+from ttcx_core.ros import ros_io
+from ttcx_core.ros.health import NodeHealth
+from ttcx_core.ros.network_msgs import in_network_order
 
 from .routing import RoutePlanner, Trip
 

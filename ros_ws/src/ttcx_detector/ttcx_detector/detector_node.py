@@ -21,8 +21,8 @@ from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import Image
 from ttcx_msgs.msg import CameraObservation, CameraState, NetworkDescription
-from ttcx_sim_bridge import ros_io
-from ttcx_sim_bridge.health import NodeHealth
+from ttcx_core.ros import ros_io
+from ttcx_core.ros.health import NodeHealth
 
 from .frames import FrameChecker, image_msg_to_array, VideoSource
 

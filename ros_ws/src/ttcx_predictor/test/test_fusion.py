@@ -37,9 +37,9 @@ def check(v, **kw):
 
 
 @pytest.mark.parametrize('kw, cause', [
-    ({'volumes': [float('nan')]}, 'non-finite volume'),
-    ({'volumes': [float('inf')]}, 'non-finite volume'),
-    ({'volumes': [-1.0]}, 'negative volume'),
+    ({'volumes': [float('nan')]}, 'non-finite or negative volume'),
+    ({'volumes': [float('inf')]}, 'non-finite or negative volume'),
+    ({'volumes': [-1.0]}, 'non-finite or negative volume'),
     ({'link_ids': ['9-9']}, 'unknown link id'),
     ({'volumes': [1.0, 2.0]}, 'array length mismatch'),
     ({'link_ids': ['1-2', '1-2'], 'volumes': [1.0, 1.0], 'speeds': [1.0, 1.0],

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 from typing import Dict, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
+from ttcx_core.validate import observation_values_cause
 
 OBSERVED, PREDICTED, FUSED, UNKNOWN = 0, 1, 2, 3  # LinkState.STATUS_* values
 
@@ -59,7 +60,8 @@ class Observation:
 
 
 class ObservationValidator:
-    """Rejects malformed observations before they enter the history; counts rejections by cause."""
+    """Rejects malformed observations before they enter the history (the check is
+    ``ttcx_core.validate.observation_values_cause``); counts rejections by cause."""
 
     def __init__(self, link_ids: Sequence[str]):
         self.index = {lid: i for i, lid in enumerate(link_ids)}
@@ -78,22 +80,7 @@ class ObservationValidator:
                            {self.index[lid]: float(s) for lid, s in zip(link_ids, speeds)}), None
 
     def _cause(self, link_ids, volumes, speeds, counts) -> Optional[str]:
-        n = len(link_ids)
-        if not (len(volumes) == n and len(speeds) == n and len(counts) == n):
-            return 'array length mismatch'
-        if len(set(link_ids)) != n:
-            return 'duplicate link id'
-        if any(lid not in self.index for lid in link_ids):
-            return 'unknown link id'
-        v = np.asarray(volumes, dtype=np.float64)
-        if not np.all(np.isfinite(v)):
-            return 'non-finite volume'
-        if np.any(v < 0):
-            return 'negative volume'
-        s = np.asarray(speeds, dtype=np.float64)
-        if np.any(np.isinf(s)) or np.any(s[np.isfinite(s)] < 0):
-            return 'invalid speed'
-        return None
+        return observation_values_cause(link_ids, volumes, speeds, counts, self.index) or None
 
 
 def joint_observation(num_links: int, observations: Mapping[str, Observation]):

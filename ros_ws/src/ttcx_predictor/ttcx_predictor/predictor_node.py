@@ -9,7 +9,7 @@ minute of day it is given is the observations' stamp (deterministic in lockstep)
 Bad input is refused at the boundary with a log line (once per cause) and a counter on
 ``/diagnostics``, and changes nothing: an observation from an unknown camera, for an orientation
 it does not have or links that orientation does not cover, with a step out of range or values
-``ObservationValidator`` refuses; a camera action that ``ttcx_sim_bridge.validate`` refuses.
+``ObservationValidator`` refuses; a camera action that ``ttcx_core.validate`` refuses.
 """
 
 import sys
@@ -20,8 +20,9 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from ttcx_msgs.msg import (CameraAction, CameraObservation, LinkForecast, LinkState,
                            NetworkDescription)
-from ttcx_sim_bridge import ros_io, validate
-from ttcx_sim_bridge.health import NodeHealth
+from ttcx_core import validate
+from ttcx_core.ros import ros_io
+from ttcx_core.ros.health import NodeHealth
 
 from .core import make_forecaster, PredictorCore
 from .fusion import ObservationValidator, StepAssembler

@@ -25,12 +25,12 @@ MCAP_MAGIC = b'\x89MCAP0\r\n'
 OP_HEADER, OP_FOOTER, OP_CHUNK, OP_DATA_END = 0x01, 0x02, 0x06, 0x0F
 DEFAULT_CHUNK_SIZE = 1 << 20  # bytes of messages per MCAP chunk (rosbag2's MCAP default: 768 KiB)
 
-# QoS kinds (the node maps them to rclpy profiles, ttcx_sim_bridge.ros_io):
+# QoS kinds (the node maps them to rclpy profiles, ttcx_core.ros.ros_io):
 #   latched: reliable + transient local, depth 1 (the network description)
 #   step:    reliable + transient local, depth 200 (per-step streams)
 #   default: reliable + volatile, depth 100 (/clock and anything else)
 QOS_KINDS = ('latched', 'step', 'default')
-# Every topic of the graph (names as in ttcx_sim_bridge.ros_io), its type and QoS kind.
+# Every topic of the graph (names as in ttcx_core.ros.ros_io), its type and QoS kind.
 TOPICS: Dict[str, Tuple[str, str]] = {
     '/ttcx/network': ('ttcx_msgs/msg/NetworkDescription', 'latched'),
     '/ttcx/observations': ('ttcx_msgs/msg/CameraObservation', 'step'),

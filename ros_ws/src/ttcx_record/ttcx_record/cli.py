@@ -54,7 +54,7 @@ def parse_args(argv=None):
 def main(argv=None) -> int:
     a = parse_args(argv)
     if a.cmd in ('record', 'play'):
-        from ttcx_sim_bridge import ros_io
+        from ttcx_core.ros import ros_io
         if a.cmd == 'record':
             from .recorder_node import Recorder as Node
             params = {'output': a.output, 'topics': a.topics}

@@ -24,7 +24,7 @@ STATUS_OBSERVED = 0  # ttcx_msgs/LinkState.STATUS_OBSERVED
 def summary_from_bag(reader: bag.BagReader):
     """(network, RunSummary) of a recorded run; BagError when a needed topic is missing."""
     from ttcx_sim_bridge.monitor import RunSummary
-    from ttcx_sim_bridge.network_msgs import network_from_msg
+    from ttcx_core.ros.network_msgs import network_from_msg
     missing = [t for t in NEEDED if reader.info.topics.get(t, ('', 0))[1] == 0]
     if missing:
         raise bag.BagError(f'{reader.path}: no messages on {", ".join(missing)} (the '

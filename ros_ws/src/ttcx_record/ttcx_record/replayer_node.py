@@ -17,8 +17,8 @@ import time
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
-from ttcx_sim_bridge import ros_io
-from ttcx_sim_bridge.health import NodeHealth
+from ttcx_core.ros import ros_io
+from ttcx_core.ros.health import NodeHealth
 
 from . import bag
 from .recorder_node import message_class, rclpy_qos

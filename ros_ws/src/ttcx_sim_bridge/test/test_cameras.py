@@ -5,9 +5,9 @@ import dataclasses
 import numpy as np
 import pytest
 
-from ttcx_sim_bridge.cameras import (Closure, closures_from_yaml, ClosureSchedule, INVALID, OK,
-                                     SimCameras, TOO_SOON, UNKNOWN_CAMERA, UNKNOWN_ORIENTATION)
-from ttcx_sim_bridge.network import load_network
+from ttcx_core.network import load_network
+from ttcx_core.tilt import INVALID, OK, TOO_SOON, UNKNOWN_CAMERA, UNKNOWN_ORIENTATION
+from ttcx_sim_bridge.cameras import Closure, closures_from_yaml, ClosureSchedule, SimCameras
 
 
 @pytest.fixture

@@ -4,7 +4,7 @@ import numpy as np
 
 from ttcx_sim_bridge.demand import (day_demand, DemandConfig, expected_vehicles, od_pairs,
                                     routes_xml)
-from ttcx_sim_bridge.network import load_network
+from ttcx_core.network import load_network
 
 NET = load_network('flatbush')
 

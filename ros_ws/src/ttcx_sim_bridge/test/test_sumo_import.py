@@ -6,7 +6,7 @@ import pytest
 import yaml
 
 from ttcx_sim_bridge.grid import make_grid
-from ttcx_sim_bridge.network import NetworkError
+from ttcx_core.network import NetworkError
 from ttcx_sim_bridge.sumo_import import load_scenario, network_from_sumocfg
 from ttcx_sim_bridge.sumo_sim import SimConfig, SumoSim
 

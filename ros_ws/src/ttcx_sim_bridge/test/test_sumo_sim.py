@@ -5,7 +5,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from ttcx_sim_bridge.network import Link, load_network
+from ttcx_core.network import Link, load_network
 from ttcx_sim_bridge.sumo_scenario import shipped_net_file
 from ttcx_sim_bridge.sumo_sim import SimConfig, SimError, SumoSim
 

@@ -30,17 +30,17 @@ from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Image
+from ttcx_core.network import NetworkError
+from ttcx_core.ros import ros_io
+from ttcx_core.ros.health import NodeHealth
+from ttcx_core.ros.network_msgs import network_to_msg
 from ttcx_msgs.msg import (CameraObservation, CameraState, Incident, LinkState,
                            NetworkDescription)
 from ttcx_msgs.srv import GetNetwork, InjectIncident, SetTilt
 import yaml
 
-from . import ros_io
 from .cameras import camera_list, Closure, closures_from_yaml, ClosureSchedule, SimCameras
 from .demand import DemandConfig
-from .health import NodeHealth
-from .network import NetworkError
-from .network_msgs import network_to_msg
 from .sumo_import import load_scenario
 from .sumo_sim import SimConfig, SimError, SumoSim
 

@@ -12,9 +12,8 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .network import Camera, Network
-
-OK, UNKNOWN_CAMERA, UNKNOWN_ORIENTATION, TOO_SOON, CAMERA_DOWN, TIMEOUT, INVALID = range(7)
+from ttcx_core.network import Camera, Network
+from ttcx_core.tilt import check_tilt_request, OK, TiltResult, TOO_SOON, UNKNOWN_CAMERA
 
 
 @dataclass
@@ -28,45 +27,6 @@ class CameraStatus:
 
     def slewing(self, now_s: float) -> bool:
         return now_s < self.slew_until_s
-
-
-@dataclass(frozen=True)
-class TiltResult:
-    result: int
-    message: str = ''
-    slew_time_s: float = 0.0
-    links: Tuple[str, ...] = ()
-
-    @property
-    def accepted(self) -> bool:
-        return self.result == OK
-
-    def fill(self, response):
-        """Copy into a ``SetTilt.Response`` (any PTC: simulated or real); :return: it."""
-        response.accepted = self.accepted
-        response.result = self.result
-        response.message = self.message
-        response.slew_time_s = self.slew_time_s
-        response.covered_link_ids = list(self.links)
-        return response
-
-
-def check_tilt_request(camera_id: str, orientation: int, num_orientations: int,
-                       probabilities: Sequence[float]) -> Tuple[Optional[TiltResult], tuple]:
-    """What every PTC (simulated or real) checks first in a SetTilt: the orientation is one of
-    the camera's, the probabilities (if any) a distribution over them.
-
-    :return: (the refusal, or None; the probabilities as a tuple of floats)"""
-    n = num_orientations
-    if not 0 <= orientation < n:
-        return TiltResult(UNKNOWN_ORIENTATION, f'camera {camera_id} has orientations '
-                                               f'0..{n - 1}, not {orientation}'), ()
-    probs = tuple(float(p) for p in probabilities)
-    if probs and (len(probs) != n or not all(math.isfinite(p) and p >= 0 for p in probs)
-                  or abs(sum(probs) - 1.0) > 1e-6):
-        return TiltResult(INVALID, f'probabilities must be {n} non-negative numbers '
-                                   'summing to 1'), probs
-    return None, probs
 
 
 @dataclass(frozen=True)

@@ -29,10 +29,10 @@ import time
 from typing import Dict, List, Optional
 
 import numpy as np
+from ttcx_core.network import load_network, Network
 
 from .cameras import Closure, ClosureSchedule
 from .demand import DemandConfig
-from .network import load_network, Network
 
 FORMAT_VERSION = 1
 

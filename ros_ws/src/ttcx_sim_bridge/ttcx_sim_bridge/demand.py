@@ -14,8 +14,7 @@ from typing import Dict, List, Tuple
 from xml.sax.saxutils import quoteattr
 
 import numpy as np
-
-from .network import Network
+from ttcx_core.network import Network
 
 # Share of the peak inflow in each hour 0..23: night trough (a downtown corridor never empties),
 # AM peak at 8, midday plateau, PM peak at 17. Shaped after typical urban weekday counts; not

@@ -3,7 +3,7 @@ run and, when the graph shuts down, writes ``summary.json`` and ``summary.png`` 
 FusionMAPE, network volume, camera 1's orientation) and ``trace.npz`` into ``output_dir``. The
 metrics and the plot are ``ttcx_sim_bridge.monitor``.
 
-Every input is checked at the boundary (``ttcx_sim_bridge.validate``): a malformed message, or
+Every input is checked at the boundary (``ttcx_core.validate``): a malformed message, or
 a second ground truth / fused state / forecast for a step already recorded, is refused with a
 log line and a counter (``/diagnostics``) and changes nothing in the trace.
 """
@@ -14,10 +14,11 @@ import sys
 
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
+from ttcx_core import validate
+from ttcx_core.ros import ros_io
+from ttcx_core.ros.health import NodeHealth
 from ttcx_msgs.msg import CameraObservation, LinkForecast, LinkState, NetworkDescription
 
-from . import ros_io, validate
-from .health import NodeHealth
 from .monitor import RunSummary
 
 

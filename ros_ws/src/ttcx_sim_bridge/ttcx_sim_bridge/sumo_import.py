@@ -16,9 +16,8 @@ from pathlib import Path
 from typing import Dict, List, Optional, Tuple
 import xml.etree.ElementTree as ET
 
+from ttcx_core.network import Camera, Link, Network, NetworkError, Node, Orientation
 import yaml
-
-from .network import Camera, Link, Network, NetworkError, Node, Orientation
 
 
 def sumocfg_files(cfg: Path) -> Tuple[Path, List[Path]]:
@@ -105,7 +104,7 @@ def route_traffic(route_files: List[Path]) -> Counter:
 
 
 def cameras_from_yaml(path: Path, links: List[Link]) -> List[Camera]:
-    from .network import network_from_dict  # the same validation as shipped scenarios
+    from ttcx_core.network import network_from_dict  # the same validation as shipped scenarios
     try:
         data = yaml.safe_load(Path(path).read_text()) or {}
     except (OSError, yaml.YAMLError) as e:
@@ -170,7 +169,7 @@ def load_scenario(scenario: str, step_s: float = 60.0, cameras_file: str = '',
     """
     from dataclasses import replace
 
-    from .network import load_network
+    from ttcx_core.network import load_network
     from .sumo_scenario import shipped_net_file
     if scenario.endswith('.sumocfg'):
         net = network_from_sumocfg(Path(scenario), step_s=step_s,

@@ -17,7 +17,7 @@ import sys
 from typing import Dict, Optional
 from xml.sax.saxutils import quoteattr
 
-from .network import load_network, Network, resolve_scenario
+from ttcx_core.network import load_network, Network, resolve_scenario
 
 
 def sumo_binary(name: str) -> str:

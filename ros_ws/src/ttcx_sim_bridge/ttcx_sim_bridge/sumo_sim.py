@@ -23,9 +23,9 @@ import tempfile
 from typing import Dict, List, Optional, Sequence
 
 import numpy as np
+from ttcx_core.network import Network
 
 from .demand import day_demand, DemandConfig, routes_xml
-from .network import Network
 from .sumo_scenario import build_net, sumo_binary
 
 # libsumo / traci constants (tc.LAST_STEP_VEHICLE_ID_LIST, tc.LAST_STEP_MEAN_SPEED)

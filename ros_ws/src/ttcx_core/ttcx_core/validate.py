@@ -93,16 +93,22 @@ def action_cause(msg, net) -> str:
     cam = net.camera(msg.camera_id)
     if list(msg.covered_link_ids) != list(cam.orientations[msg.orientation].link_ids):
         return 'covered links differ from the orientation'
-    p = np.asarray(msg.probabilities, dtype=np.float64)
-    if p.size and (p.size != cam.num_orientations or not np.all(np.isfinite(p))
-                   or np.any(p < 0) or abs(p.sum() - 1.0) > 1e-6):
+    if len(msg.probabilities) and not is_distribution(msg.probabilities, cam.num_orientations):
         return 'probabilities not a distribution'
     return ''
 
 
+def is_distribution(probabilities, n: int) -> bool:
+    """``n`` finite non-negative numbers summing to 1 (to 1e-6): a policy's probabilities over
+    a camera's orientations (a CameraAction's, a SetTilt request's)."""
+    p = np.asarray(probabilities, dtype=np.float64)
+    return bool(p.shape == (n,) and np.all(np.isfinite(p)) and np.all(p >= 0)
+                and abs(p.sum() - 1.0) <= 1e-6)
+
+
 def observation_cause(msg, net) -> str:
-    """A CameraObservation's header, camera, orientation and links (the values are the
-    predictor's ``ObservationValidator``)."""
+    """A CameraObservation: header, camera, orientation, covered links, then its values
+    (:func:`observation_values_cause`)."""
     why = step_cause(msg.step) or stamp_cause(msg.header.stamp)
     if why:
         return why
@@ -114,28 +120,31 @@ def observation_cause(msg, net) -> str:
         cam = net.camera(msg.camera_id)
     except KeyError:
         return 'unknown camera'
-    if msg.orientation == -1:  # a fixed sensor reports under its own id: any link
-        return ''
-    if not 0 <= msg.orientation < cam.num_orientations:
-        return 'orientation out of range'
-    covered = set(cam.orientations[msg.orientation].link_ids)
-    if any(lid not in covered for lid in msg.link_ids):
-        return 'link not covered by the orientation'
-    return observation_values_cause(msg)
+    if msg.orientation != -1:  # -1: a fixed sensor reports under its own id: any link
+        if not 0 <= msg.orientation < cam.num_orientations:
+            return 'orientation out of range'
+        covered = set(cam.orientations[msg.orientation].link_ids)
+        if any(lid not in covered for lid in msg.link_ids):
+            return 'link not covered by the orientation'
+    return observation_values_cause(msg.link_ids, msg.volumes, msg.speeds, msg.counts)
 
 
-def observation_values_cause(msg) -> str:
-    """The arrays of a CameraObservation: parallel, no link twice, volumes finite and >= 0,
-    speeds NaN (none seen) or finite and >= 0."""
-    n = len(msg.link_ids)
-    if not len(msg.volumes) == len(msg.speeds) == len(msg.counts) == n:
+def observation_values_cause(link_ids, volumes, speeds, counts, index=None) -> str:
+    """The arrays of an observation (a CameraObservation's, or a simulated camera's in an
+    in-process run): parallel, no link twice, links known (when ``index``, link id -> network
+    position, is given), volumes finite and >= 0, speeds NaN (none seen) or finite and >= 0.
+    The one observation check: the nodes and the in-process episodes both use it."""
+    n = len(link_ids)
+    if not len(volumes) == len(speeds) == len(counts) == n:
         return 'array length mismatch'
-    if len(set(msg.link_ids)) != n:
+    if len(set(link_ids)) != n:
         return 'duplicate link id'
-    v = np.asarray(msg.volumes, dtype=np.float64)
+    if index is not None and any(lid not in index for lid in link_ids):
+        return 'unknown link id'
+    v = np.asarray(volumes, dtype=np.float64)
     if not np.all(np.isfinite(v)) or np.any(v < 0):
         return 'non-finite or negative volume'
-    sp = np.asarray(msg.speeds, dtype=np.float64)
+    sp = np.asarray(speeds, dtype=np.float64)
     if np.any(np.isinf(sp)) or np.any(sp[np.isfinite(sp)] < 0):
         return 'invalid speed'
     return ''

@@ -1,6 +1,6 @@
 """The ONVIF PTZ client of the real-camera adapter: onvif-zeep (zeep 4) behind the three calls
 the core needs, with every request bounded by the camera's ``request_timeout_s`` and every
-failure turned into a :class:`~ttcx_sim_bridge.onvif_camera.CameraError` whose text names no
+failure turned into a :class:`~ttcx_onvif.onvif_camera.CameraError` whose text names no
 credential. No rclpy.
 
 Probe: device ``GetCapabilities`` (which services, where), media ``GetProfiles`` (the profile

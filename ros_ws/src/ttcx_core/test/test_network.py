@@ -5,7 +5,7 @@ import copy
 import pytest
 import yaml
 
-from ttcx_sim_bridge.network import load_network, network_from_dict, NetworkError, resolve_scenario
+from ttcx_core.network import load_network, network_from_dict, NetworkError, resolve_scenario
 
 PAPER_LINKS = {'1-2', '1-70', '1-8', '2-1', '2-4', '2-10', '3-1', '4-2', '4-3', '4-6', '5-3',
                '5-6', '6-4', '6-12', '71-1', '9-2', '10-2', '11-5', '12-6'}

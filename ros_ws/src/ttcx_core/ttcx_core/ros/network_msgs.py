@@ -1,4 +1,4 @@
-"""Conversions between :class:`~ttcx_sim_bridge.network.Network` and ttcx_msgs messages.
+"""Conversions between :class:`~ttcx_core.network.Network` and ttcx_msgs messages.
 
 No rclpy here: the generated message classes are plain Python.
 """
@@ -6,7 +6,7 @@ No rclpy here: the generated message classes are plain Python.
 import numpy as np
 from ttcx_msgs.msg import CameraSpec, LinkSpec, NetworkDescription, NodeSpec, OrientationSpec
 
-from .network import Camera, Link, Network, Node, Orientation
+from ..network import Camera, Link, Network, Node, Orientation
 
 _KIND_TO_MSG = {'intersection': NodeSpec.KIND_INTERSECTION, 'boundary': NodeSpec.KIND_BOUNDARY}
 _KIND_FROM_MSG = {v: k for k, v in _KIND_TO_MSG.items()}

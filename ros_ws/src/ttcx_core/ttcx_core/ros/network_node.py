@@ -12,7 +12,7 @@ from ttcx_msgs.srv import GetNetwork
 
 from . import ros_io
 from .health import NodeHealth
-from .network import load_network, NetworkError
+from ..network import load_network, NetworkError
 from .network_msgs import network_to_msg
 
 

@@ -1,4 +1,4 @@
-"""The network node for a full ROS 2 install: ros2 launch ttcx_sim_bridge network.launch.py"""
+"""The network node for a full ROS 2 install: ros2 launch ttcx_core network.launch.py"""
 
 import os
 
@@ -14,7 +14,7 @@ def generate_launch_description():
         DeclareLaunchArgument('use_sim_time', default_value='false',
                               description='follow /clock from the simulator'),
         SetParameter('use_sim_time', LaunchConfiguration('use_sim_time')),
-        Node(package='ttcx_sim_bridge', executable='network_node', name='network',
-             parameters=[os.path.join(get_package_share_directory('ttcx_sim_bridge'), 'config',
+        Node(package='ttcx_core', executable='network_node', name='network',
+             parameters=[os.path.join(get_package_share_directory('ttcx_core'), 'config',
                                       'network.yaml')]),
     ])

@@ -17,19 +17,22 @@ import yaml
 NODE_KINDS = ('intersection', 'boundary')
 
 
-def _scenario_dir() -> Path:
-    """Installed share/ttcx_sim_bridge/scenarios, else the source tree's scenarios/."""
+SCENARIO_RESOURCE = 'ttcx_scenarios'  # ament index resource type of packages shipping scenarios
+
+
+def scenario_dirs() -> List[Path]:
+    """The folders of shipped scenarios: ``share/<package>/scenarios`` of every package that
+    registers the ament index resource type ``ttcx_scenarios`` (``ttcx_sim_bridge`` does).
+
+    The one data lookup of ttcx_core (docs/architecture.md): the base finds scenario data
+    through the ament index, never by importing the package that ships it."""
     try:
-        from ament_index_python.packages import get_package_share_directory
-        share = Path(get_package_share_directory('ttcx_sim_bridge')) / 'scenarios'
-        if share.is_dir():
-            return share
-    except (ImportError, LookupError, ValueError):
-        pass
-    return Path(__file__).resolve().parent.parent / 'scenarios'
-
-
-SCENARIO_DIR = _scenario_dir()
+        from ament_index_python.resources import get_resources
+        found = get_resources(SCENARIO_RESOURCE)
+    except (ImportError, LookupError, ValueError, EnvironmentError):
+        return []
+    out = [Path(prefix) / 'share' / pkg / 'scenarios' for pkg, prefix in sorted(found.items())]
+    return [d for d in out if d.is_dir()]
 
 
 class NetworkError(ValueError):
@@ -288,11 +291,12 @@ def resolve_scenario(name_or_path: str) -> Path:
         p = p / 'network.yaml'
     if p.is_file():
         return p
-    shipped = SCENARIO_DIR / name_or_path / 'network.yaml'
-    if shipped.is_file():
-        return shipped
-    names = sorted(d.name for d in SCENARIO_DIR.iterdir() if (d / 'network.yaml').is_file()) \
-        if SCENARIO_DIR.is_dir() else []
+    dirs = scenario_dirs()
+    for d in dirs:
+        shipped = d / name_or_path / 'network.yaml'
+        if shipped.is_file():
+            return shipped
+    names = sorted({s.name for d in dirs for s in d.iterdir() if (s / 'network.yaml').is_file()})
     raise NetworkError(f'scenario {name_or_path!r}: no such file, and not a shipped scenario '
                        f'(shipped: {", ".join(names) or "none"})')
 

@@ -29,9 +29,9 @@ from urllib.parse import urlsplit
 
 import yaml
 
-from .cameras import CAMERA_DOWN, check_tilt_request, INVALID, OK, TIMEOUT, TiltResult, \
+from ttcx_core.network import Camera, Network
+from ttcx_core.tilt import CAMERA_DOWN, check_tilt_request, INVALID, OK, TIMEOUT, TiltResult, \
     TOO_SOON, UNKNOWN_ORIENTATION
-from .network import Camera, Network
 
 RESULT_NAMES = {OK: 'ok', UNKNOWN_ORIENTATION: 'unknown_orientation', TOO_SOON: 'too_soon',
                 CAMERA_DOWN: 'camera_down', TIMEOUT: 'timeout', INVALID: 'invalid'}

@@ -2,8 +2,8 @@
 
 import pytest
 
-from ttcx_sim_bridge.network import load_network
-from ttcx_sim_bridge.network_msgs import network_from_msg, network_to_msg
+from ttcx_core.network import load_network
+from ttcx_core.ros.network_msgs import network_from_msg, network_to_msg
 
 
 def test_round_trip_is_lossless():

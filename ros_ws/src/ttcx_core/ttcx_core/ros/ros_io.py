@@ -1,6 +1,7 @@
-"""ROS conventions shared by every TTC-X node: topic and service names, QoS, ``main()``.
+"""ROS conventions shared by every TTC-X node: topic and service names (re-exported from
+``ttcx_core.names``), QoS profiles built from its kinds, ``run()`` (the main wrapper).
 
-This is the one module of the graph's common code that imports rclpy; cores never import it.
+Part of ``ttcx_core.ros``, the only place of the base that imports rclpy; cores never import it.
 """
 
 import sys
@@ -15,51 +16,24 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
-NS = '/ttcx'
-TOPIC_NETWORK = f'{NS}/network'  # ttcx_msgs/NetworkDescription, latched
-TOPIC_OBSERVATIONS = f'{NS}/observations'  # ttcx_msgs/CameraObservation, every camera/sensor
-TOPIC_GROUND_TRUTH = f'{NS}/ground_truth'  # ttcx_msgs/LinkState, simulator truth (evaluation)
-TOPIC_FUSED_STATE = f'{NS}/fused_state'  # ttcx_msgs/LinkState, predictor's fusion
-TOPIC_FORECAST = f'{NS}/forecast'  # ttcx_msgs/LinkForecast
-TOPIC_CAMERA_ACTIONS = f'{NS}/camera_actions'  # ttcx_msgs/CameraAction, every controller
-TOPIC_CAMERA_STATES = f'{NS}/camera_states'  # ttcx_msgs/CameraState, every camera
-TOPIC_ROUTE = f'{NS}/route'  # ttcx_msgs/RouteRecommendation
+from ..names import *  # noqa: F401,F403  (the names, for nodes: ros_io.TOPIC_NETWORK ...)
+from ..names import QOS_KINDS, QosKind
 
 
-def topic_camera_image(camera_id: str) -> str:
-    """sensor_msgs/Image: a (rendered or real) camera's frames."""
-    return f'{NS}/camera_{camera_id}/image'
+def qos_profile(kind: QosKind) -> QoSProfile:
+    """The rclpy profile of a QoS kind (``ttcx_core.names.QOS_KINDS``)."""
+    return QoSProfile(depth=kind.depth,
+                      reliability=ReliabilityPolicy.RELIABLE if kind.reliable
+                      else ReliabilityPolicy.BEST_EFFORT,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL if kind.transient_local
+                      else DurabilityPolicy.VOLATILE,
+                      history=HistoryPolicy.KEEP_LAST)
 
 
-def topic_render_truth(camera_id: str) -> str:
-    """ttcx_msgs/CameraObservation: the exact crossings of a rendered camera's view per step."""
-    return f'{NS}/camera_{camera_id}/render_truth'
-
-
-SRV_SET_TILT = f'{NS}/set_tilt'  # ttcx_msgs/SetTilt
-SRV_PLAN_ROUTE = f'{NS}/plan_route'  # ttcx_msgs/PlanRoute
-SRV_INJECT_INCIDENT = f'{NS}/inject_incident'  # ttcx_msgs/InjectIncident
-SRV_GET_NETWORK = f'{NS}/get_network'  # ttcx_msgs/GetNetwork
-
-# Things a late joiner needs (the network description): reliable + transient local.
-QOS_LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL,
-                         history=HistoryPolicy.KEEP_LAST)
-# Per-step streams that feed the learning loop: reliable, deep enough for a burst of 100 cameras,
-# and transient-local so that a subscriber matched a moment after a publish (DDS matching takes
-# 0.05-1.2 s here) still gets that step: the lockstep protocol never waits on a lost message.
-QOS_STEP = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST)
-# The observations as the bridge publishes them and the predictor and the monitor read them:
-# deeper, so that a respawned predictor rebuilds its forecast history from the replay (1000 = 166
-# steps of 6 cameras; STGP needs K x forecast_every = 60 steps) and a respawned monitor the
-# camera orientations since its last checkpoint. Compatible with QOS_STEP readers.
-QOS_OBSERVATIONS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
-                              durability=DurabilityPolicy.TRANSIENT_LOCAL,
-                              history=HistoryPolicy.KEEP_LAST)
-# Rendered camera frames in lockstep: reliable, one control step of frames deep (60 s x 5 fps).
-QOS_FRAMES = QoSProfile(depth=400, reliability=ReliabilityPolicy.RELIABLE,
-                        durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
+QOS_LATCHED = qos_profile(QOS_KINDS['latched'])  # the network description
+QOS_STEP = qos_profile(QOS_KINDS['step'])  # per-step streams
+QOS_OBSERVATIONS = qos_profile(QOS_KINDS['observations'])  # compatible with QOS_STEP readers
+QOS_FRAMES = qos_profile(QOS_KINDS['frames'])  # rendered camera frames
 
 
 def network_or_exit(node: Node, msg):
@@ -108,7 +82,7 @@ def run(make_node: Callable[[], Node], args=None, threads: int = 1) -> int:
     """
     import signal
     import threading
-    from .security import security_problem
+    from ..security import security_problem
     problem = security_problem()
     if problem:  # never fall back to an unsecured graph silently
         print(f'[{sys.argv[0].rsplit("/", 1)[-1]}] fatal: {problem}', file=sys.stderr, flush=True)

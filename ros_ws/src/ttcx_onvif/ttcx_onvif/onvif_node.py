@@ -15,8 +15,8 @@ that refuses the credentials, lacks a configured preset or stops answering is ma
 probed again every ``retry_s`` while the other cameras keep working. Passwords are read from the
 environment or a file and never logged.
 
-The node only converts messages; the logic is ``ttcx_sim_bridge.onvif_camera`` and the ONVIF
-client ``ttcx_sim_bridge.onvif_client``.
+The node only converts messages; the logic is ``ttcx_onvif.onvif_camera`` and the ONVIF
+client ``ttcx_onvif.onvif_client``.
 """
 
 import sys
@@ -26,13 +26,13 @@ from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.node import Node
+from ttcx_core.ros import ros_io
+from ttcx_core.ros.health import NodeHealth
+from ttcx_core.ros.network_msgs import network_from_msg
+from ttcx_core.tilt import UNKNOWN_CAMERA
 from ttcx_msgs.msg import CameraState, NetworkDescription
 from ttcx_msgs.srv import SetTilt
 
-from . import ros_io
-from .cameras import UNKNOWN_CAMERA
-from .health import NodeHealth
-from .network_msgs import network_from_msg
 from .onvif_camera import (check_against_network, ConfigError, DOWN, FAULT, load_cameras_file,
                            OnvifCamera, READY, SLEWING, Timing)
 

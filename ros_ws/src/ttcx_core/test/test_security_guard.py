@@ -2,7 +2,7 @@
 
 import os
 
-from ttcx_sim_bridge.security import has_security_plugins, security_problem
+from ttcx_core.security import has_security_plugins, security_problem
 
 
 def test_nothing_is_refused_unless_security_is_asked_for():

@@ -1,6 +1,6 @@
 """The ONVIF adapter for real cameras on a full ROS 2 install.
 
-    ros2 launch ttcx_sim_bridge onvif_adapter.launch.py cameras_file:=/etc/ttcx/cameras.yaml
+    ros2 launch ttcx_onvif onvif_adapter.launch.py cameras_file:=/etc/ttcx/cameras.yaml
 """
 
 import os
@@ -13,7 +13,7 @@ from launch_ros.actions import Node, SetParameter
 
 
 def generate_launch_description():
-    params_file = os.path.join(get_package_share_directory('ttcx_sim_bridge'), 'config',
+    params_file = os.path.join(get_package_share_directory('ttcx_onvif'), 'config',
                                'onvif_adapter.yaml')
     return LaunchDescription([
         DeclareLaunchArgument('cameras_file',
@@ -25,7 +25,7 @@ def generate_launch_description():
                               description='stamp messages with /clock (moves are timed on the '
                                           'wall clock regardless)'),
         SetParameter('use_sim_time', LaunchConfiguration('use_sim_time')),
-        Node(package='ttcx_sim_bridge', executable='onvif_adapter', name='onvif_adapter',
+        Node(package='ttcx_onvif', executable='onvif_adapter', name='onvif_adapter',
              parameters=[params_file,
                          {'cameras_file': LaunchConfiguration('cameras_file'),
                           'set_tilt_service': LaunchConfiguration('set_tilt_service')}]),

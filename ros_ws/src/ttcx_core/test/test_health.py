@@ -1,11 +1,11 @@
-"""Health counters and levels (no rclpy), and the boundary checks of ttcx_sim_bridge.validate,
+"""Health counters and levels (no rclpy), and the boundary checks of ttcx_core.validate,
 with Hypothesis: a LinkState with any one defect is refused, a good one is not."""
 
 from hypothesis import given, settings, strategies as st
 from ttcx_msgs.msg import CameraAction, CameraObservation, LinkState
-from ttcx_sim_bridge import validate
-from ttcx_sim_bridge.health import ERROR, Health, OK, respawn_count, WARN
-from ttcx_sim_bridge.network import load_network
+from ttcx_core import validate
+from ttcx_core.health import ERROR, Health, OK, respawn_count, WARN
+from ttcx_core.network import load_network
 
 NET = load_network('flatbush')
 INDEX = NET.link_index()

@@ -2,7 +2,8 @@
 count, and a level (OK, WARN, ERROR) computed from them.
 
 :class:`Health` is plain Python (no rclpy), so the counting and the level are unit-tested;
-:class:`NodeHealth` is what a node creates once in ``__init__``: it wraps a :class:`Health`,
+``ttcx_core.ros.health.NodeHealth`` is what a node creates once in ``__init__``: it wraps a
+:class:`Health`,
 logs the first rejection of each cause (the counter keeps the rest) and publishes one
 ``diagnostic_msgs/DiagnosticStatus`` named ``ttcx <node name>`` on ``/diagnostics`` every second
 (on the wall clock, so also while ``/clock`` waits).
@@ -24,7 +25,6 @@ from typing import Callable, Dict, Optional, Tuple
 
 OK, WARN, ERROR = 0, 1, 2  # diagnostic_msgs/DiagnosticStatus levels
 RESPAWN_ENV = 'TTCX_RESPAWN_COUNT'
-TOPIC_DIAGNOSTICS = '/diagnostics'
 
 
 def respawn_count(environ=None) -> int:
@@ -112,71 +112,3 @@ class Health:
             out[f'{name} messages'] = str(n)
             out[f'{name} last_age_s'] = 'never' if age is None else f'{age:.2f}'
         return out
-
-
-class NodeHealth:
-    """A node's ``/diagnostics`` publisher over a :class:`Health` (create once in ``__init__``).
-
-    :param extra: called at each publication; its key-values are added to the status
-    :param period_s: publication period [s]; None: no timer, the node calls ``publish`` itself
-        (with its own statuses in the same array)
-    """
-
-    def __init__(self, node, period_s: Optional[float] = 1.0, warn_window_s: float = 10.0,
-                 extra: Optional[Callable[[], Dict[str, object]]] = None,
-                 hardware_id: str = ''):
-        from diagnostic_msgs.msg import DiagnosticArray
-
-        from . import ros_io
-        self.node = node
-        self.core = Health(warn_window_s, respawn_count())
-        self.extra = extra
-        self.hardware_id = hardware_id or node.get_name()
-        self.pub = node.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS, 10)
-        if period_s is not None:
-            node.create_timer(period_s, self.publish, clock=ros_io.wall_clock())
-        if self.core.respawns:
-            node.get_logger().warn(f'respawned {self.core.respawns} time(s) by the launcher')
-
-    # the node's calls
-    def input(self, name: str, stale_after_s: Optional[float] = None):
-        self.core.input(name, stale_after_s)
-
-    def heard(self, name: str):
-        self.core.heard(name)
-
-    def reject(self, cause: str, detail: str = '') -> None:
-        """Count a rejection; the first of each cause is logged with ``detail``."""
-        if self.core.reject(cause):
-            self.node.get_logger().warn(f'rejected {cause}{detail} (further ones of this cause '
-                                        'are only counted, see /diagnostics)')
-
-    def set_error(self, reason: str):
-        self.core.set_error(reason)
-
-    @property
-    def rejected(self) -> Counter:
-        return self.core.rejected
-
-    def status(self, name: str = ''):
-        from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
-        level, message = self.core.level()
-        values = self.core.values()
-        if self.extra is not None:
-            values.update({str(k): str(v) for k, v in self.extra().items()})
-        return DiagnosticStatus(level=bytes([level]), name=name or f'ttcx {self.node.get_name()}',
-                                message=message, hardware_id=self.hardware_id,
-                                values=[KeyValue(key=k, value=v) for k, v in values.items()])
-
-    def final(self, wait_s: float = 1.0):
-        """At shutdown: the last counters, delivered before the process goes (a run's
-        evaluator or a fuzzer reads them after the run)."""
-        from rclpy.duration import Duration
-        self.publish()
-        self.pub.wait_for_all_acked(Duration(seconds=wait_s))
-
-    def publish(self, more=()):
-        from diagnostic_msgs.msg import DiagnosticArray
-        arr = DiagnosticArray(status=[self.status()] + list(more))
-        arr.header.stamp = self.node.get_clock().now().to_msg()
-        self.pub.publish(arr)

@@ -4,12 +4,11 @@ clock."""
 
 import pytest
 
-from ttcx_sim_bridge.cameras import CAMERA_DOWN, INVALID, OK, TIMEOUT, TOO_SOON, \
-    UNKNOWN_ORIENTATION
-from ttcx_sim_bridge.network import load_network
-from ttcx_sim_bridge.onvif_camera import (Capabilities, CameraError, cameras_from_dict,
-                                          check_against_network, ConfigError, DOWN, FAULT,
-                                          OnvifCamera, READY, resolve_presets, SLEWING, Timing)
+from ttcx_core.network import load_network
+from ttcx_core.tilt import CAMERA_DOWN, INVALID, OK, TIMEOUT, TOO_SOON, UNKNOWN_ORIENTATION
+from ttcx_onvif.onvif_camera import (Capabilities, CameraError, cameras_from_dict,
+                                     check_against_network, ConfigError, DOWN, FAULT,
+                                     OnvifCamera, READY, resolve_presets, SLEWING, Timing)
 
 CAM = {'address': '10.0.0.5:8080', 'username': 'ttcx', 'password_env': 'TTCX_TEST_PW',
        'profile': 'P1', 'presets': ['1', '2', '3', 'east'], 'move_timeout_s': 5.0,

@@ -1,0 +1,66 @@
+"""Topic and service names of the TTC-X graph and the QoS kind of each stream, as plain data.
+
+No rclpy here: pure code (the recorder's bag format, fuzzers, tests) uses the names directly;
+``ttcx_core.ros.ros_io`` builds the rclpy QoS profiles from :data:`QOS_KINDS`.
+"""
+
+from dataclasses import dataclass
+
+NS = '/ttcx'
+TOPIC_NETWORK = f'{NS}/network'  # ttcx_msgs/NetworkDescription, latched
+TOPIC_OBSERVATIONS = f'{NS}/observations'  # ttcx_msgs/CameraObservation, every camera/sensor
+TOPIC_GROUND_TRUTH = f'{NS}/ground_truth'  # ttcx_msgs/LinkState, simulator truth (evaluation)
+TOPIC_FUSED_STATE = f'{NS}/fused_state'  # ttcx_msgs/LinkState, predictor's fusion
+TOPIC_FORECAST = f'{NS}/forecast'  # ttcx_msgs/LinkForecast
+TOPIC_CAMERA_ACTIONS = f'{NS}/camera_actions'  # ttcx_msgs/CameraAction, every controller
+TOPIC_CAMERA_STATES = f'{NS}/camera_states'  # ttcx_msgs/CameraState, every camera
+TOPIC_ROUTE = f'{NS}/route'  # ttcx_msgs/RouteRecommendation
+TOPIC_DIAGNOSTICS = '/diagnostics'  # diagnostic_msgs/DiagnosticArray, every node (NodeHealth)
+
+
+def topic_camera_image(camera_id: str) -> str:
+    """sensor_msgs/Image: a (rendered or real) camera's frames."""
+    return f'{NS}/camera_{camera_id}/image'
+
+
+def topic_render_truth(camera_id: str) -> str:
+    """ttcx_msgs/CameraObservation: the exact crossings of a rendered camera's view per step."""
+    return f'{NS}/camera_{camera_id}/render_truth'
+
+
+SRV_SET_TILT = f'{NS}/set_tilt'  # ttcx_msgs/SetTilt
+SRV_PLAN_ROUTE = f'{NS}/plan_route'  # ttcx_msgs/PlanRoute
+SRV_INJECT_INCIDENT = f'{NS}/inject_incident'  # ttcx_msgs/InjectIncident
+SRV_GET_NETWORK = f'{NS}/get_network'  # ttcx_msgs/GetNetwork
+
+
+@dataclass(frozen=True)
+class QosKind:
+    """A QoS as plain data (history is always keep-last).
+
+    :param reliable: reliable (True) or best effort
+    :param transient_local: transient-local durability (late joiners get the last ``depth``)
+        or volatile
+    :param depth: history depth [messages]
+    """
+
+    reliable: bool
+    transient_local: bool
+    depth: int
+
+
+QOS_KINDS = {
+    # things a late joiner needs (the network description)
+    'latched': QosKind(reliable=True, transient_local=True, depth=1),
+    # per-step streams that feed the learning loop: deep enough for a burst of 100 cameras, and
+    # transient-local so that a subscriber matched a moment after a publish (DDS matching takes
+    # 0.05-1.2 s here) still gets that step: the lockstep protocol never waits on a lost message
+    'step': QosKind(reliable=True, transient_local=True, depth=200),
+    # the observations as the bridge publishes them and the predictor and the monitor read them:
+    # deeper, so that a respawned predictor rebuilds its forecast history from the replay (1000 =
+    # 166 steps of 6 cameras; STGP needs K x forecast_every = 60 steps) and a respawned monitor
+    # the camera orientations since its last checkpoint; compatible with 'step' readers
+    'observations': QosKind(reliable=True, transient_local=True, depth=1000),
+    # rendered camera frames in lockstep: one control step of frames deep (60 s x 5 fps)
+    'frames': QosKind(reliable=True, transient_local=False, depth=400),
+}

@@ -1,0 +1,74 @@
+"""A node's ``/diagnostics`` publisher over the pure :class:`~ttcx_core.health.Health` counters
+(module docstring of ``ttcx_core.health``: levels and keys)."""
+
+from collections import Counter
+from typing import Callable, Dict, Optional
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.duration import Duration
+
+from . import ros_io
+from ..health import Health, respawn_count
+from ..names import TOPIC_DIAGNOSTICS
+
+
+class NodeHealth:
+    """A node's ``/diagnostics`` publisher over a :class:`Health` (create once in ``__init__``).
+
+    :param extra: called at each publication; its key-values are added to the status
+    :param period_s: publication period [s]; None: no timer, the node calls ``publish`` itself
+        (with its own statuses in the same array)
+    """
+
+    def __init__(self, node, period_s: Optional[float] = 1.0, warn_window_s: float = 10.0,
+                 extra: Optional[Callable[[], Dict[str, object]]] = None,
+                 hardware_id: str = ''):
+        self.node = node
+        self.core = Health(warn_window_s, respawn_count())
+        self.extra = extra
+        self.hardware_id = hardware_id or node.get_name()
+        self.pub = node.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS, 10)
+        if period_s is not None:
+            node.create_timer(period_s, self.publish, clock=ros_io.wall_clock())
+        if self.core.respawns:
+            node.get_logger().warn(f'respawned {self.core.respawns} time(s) by the launcher')
+
+    # the node's calls
+    def input(self, name: str, stale_after_s: Optional[float] = None):
+        self.core.input(name, stale_after_s)
+
+    def heard(self, name: str):
+        self.core.heard(name)
+
+    def reject(self, cause: str, detail: str = '') -> None:
+        """Count a rejection; the first of each cause is logged with ``detail``."""
+        if self.core.reject(cause):
+            self.node.get_logger().warn(f'rejected {cause}{detail} (further ones of this cause '
+                                        'are only counted, see /diagnostics)')
+
+    def set_error(self, reason: str):
+        self.core.set_error(reason)
+
+    @property
+    def rejected(self) -> Counter:
+        return self.core.rejected
+
+    def status(self, name: str = ''):
+        level, message = self.core.level()
+        values = self.core.values()
+        if self.extra is not None:
+            values.update({str(k): str(v) for k, v in self.extra().items()})
+        return DiagnosticStatus(level=bytes([level]), name=name or f'ttcx {self.node.get_name()}',
+                                message=message, hardware_id=self.hardware_id,
+                                values=[KeyValue(key=k, value=v) for k, v in values.items()])
+
+    def final(self, wait_s: float = 1.0):
+        """At shutdown: the last counters, delivered before the process goes (a run's
+        evaluator or a fuzzer reads them after the run)."""
+        self.publish()
+        self.pub.wait_for_all_acked(Duration(seconds=wait_s))
+
+    def publish(self, more=()):
+        arr = DiagnosticArray(status=[self.status()] + list(more))
+        arr.header.stamp = self.node.get_clock().now().to_msg()
+        self.pub.publish(arr)
