@@ -33,7 +33,8 @@ def timed(fn, reps: int):
 def cew_update(reps: int):
     """One Flatbush camera: decide() with feedback = loss vector, CEW/EXP3 update, draw."""
     from ttcx_controller.baselines import camera_rng
-    from ttcx_controller.picol import Feedback, NetworkLoss, orientation_masks, PiCOL
+    from ttcx_controller.picol import Feedback, NetworkLoss, PiCOL
+    from ttcx_core.network import orientation_masks
     from ttcx_core.network import load_network
     net = load_network('flatbush')
     pol = PiCOL(orientation_masks(net, '1'), NetworkLoss(), camera_rng(0, '1'), epsilon=0.3,
@@ -55,7 +56,8 @@ def cew_update(reps: int):
 def grid_step(n_grid: int, reps: int):
     """Every camera of an n x n grid (a camera at every junction) decides one step."""
     from ttcx_controller.baselines import camera_rng
-    from ttcx_controller.picol import coverage, Feedback, NetworkLoss, orientation_masks, PiCOL
+    from ttcx_controller.picol import Feedback, NetworkLoss, PiCOL
+    from ttcx_core.network import coverage, orientation_masks
     from ttcx_sim_bridge.grid import make_grid
     from ttcx_sim_bridge.sumo_import import load_scenario
     with tempfile.TemporaryDirectory() as tmp:

@@ -73,8 +73,7 @@ def graph_counts(minutes: float, cameras=('1', '2', '4')):
     import rclpy
     from ttcx_msgs.msg import CameraObservation
     from ttcx_core.ros import ros_io
-    sys.path.insert(0, str(ROOT / 'scripts'))
-    from ttcx_launch import pick_domain
+    from ttcx_bringup.launcher import pick_domain
     os.environ['ROS_DOMAIN_ID'] = str(pick_domain())
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     rclpy.init()
@@ -145,9 +144,9 @@ def graph_counts(minutes: float, cameras=('1', '2', '4')):
 
 
 def main(argv=None) -> int:
+    from ttcx_core.geometry import Band, perspective_view
     from ttcx_detector.pipeline import CountingCore
-    from ttcx_sim_bridge.render import (Band, perspective_view, Renderer, RenderOptions,
-                                        SyntheticRoad)
+    from ttcx_sim_bridge.render import Renderer, RenderOptions, SyntheticRoad
     ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     ap.add_argument('--seconds', type=float, default=300.0)
     ap.add_argument('--seeds', type=int, default=3)

@@ -21,7 +21,6 @@ import tempfile
 import time
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT / 'scripts'))
 
 
 def make_nodes():
@@ -136,7 +135,7 @@ def main():
     if a._ping:
         print(json.dumps(ping(a.n, a._ping == 'intra')), flush=True)
         return
-    from ttcx_launch import pick_domain
+    from ttcx_bringup.launcher import pick_domain
     env = dict(os.environ, ROS_DOMAIN_ID=str(pick_domain()),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     me = [sys.executable, __file__, '--n', str(a.n)]

@@ -26,7 +26,6 @@ import tempfile
 import time
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT / 'scripts'))
 
 
 def twin_day(meso: bool, begin_s: float, end_s: float, seed: int = 0):
@@ -68,8 +67,8 @@ def ratio_case(kind: str, begin_s: float, hours: float):
     """One timed run in a fresh process (libsumo: one simulation per process)."""
     code = f"""
 import json, sys, time
-sys.path.insert(0, {str(ROOT / 'scripts')!r})
-from bench_sim import bare_loop
+import runpy
+bare_loop = runpy.run_path({str(ROOT / 'scripts' / 'bench_sim.py')!r})['bare_loop']
 from ttcx_core.network import load_network
 from ttcx_sim_bridge.sumo_scenario import shipped_net_file
 from ttcx_sim_bridge.sumo_sim import SimConfig, SumoSim
@@ -127,7 +126,7 @@ def main():
     ap.add_argument('--dataset-days', type=int, default=4)
     ap.add_argument('--out', type=Path, default=ROOT / 'runs/bench/sim.json')
     a = ap.parse_args()
-    from ttcx_launch import pick_domain
+    from ttcx_bringup.launcher import pick_domain
     os.environ['ROS_DOMAIN_ID'] = str(pick_domain())
     begin, end = (7 * 3600.0, 9 * 3600.0) if a.quick else (0.0, 86400.0)
     res = {'machine': f'{os.cpu_count()} cores', 'scenario': 'flatbush'}

@@ -39,7 +39,6 @@ import threading
 import time
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / 'scripts'))
 
 DEFAULT_NODES = 'predictor,controller_3,route_planner,monitor'
 
@@ -390,7 +389,7 @@ def markdown(args, rows, summary, command: str) -> str:
 
 def main(argv=None) -> int:
     args = parse_args(argv)
-    from ttcx_launch import pick_domain
+    from ttcx_bringup.launcher import pick_domain
     run_dir = (args.out or ROOT / 'runs' / time.strftime('fault-drill-%Y%m%d-%H%M%S')).resolve()
     run_dir.mkdir(parents=True, exist_ok=True)
     domain = pick_domain()

@@ -39,9 +39,8 @@ import threading
 import time
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT / 'scripts'))
 
-from ttcx_launch import pick_domain  # noqa: E402
+from ttcx_bringup.launcher import pick_domain  # noqa: E402
 
 HUGE = 20_000
 NAN, INF = float('nan'), float('inf')
@@ -462,7 +461,7 @@ def main(argv=None) -> int:
             expected[node] = expected.get(node, 0) + k
     counted = {node: rep1['rejected_total'].get(node, 0) - rep0['rejected_total'].get(node, 0)
                for node in expected}
-    from ttcx_sim_bridge.monitor import trace_differences
+    from ttcx_core.metrics import trace_differences
     diff = trace_differences(clean, fuzzed) if clean is not None and fuzzed is not None \
         else ['no trace']
     result = {'clean': rep0, 'fuzzed': rep1, 'expected_rejections': expected,

@@ -13,12 +13,10 @@ import os
 from pathlib import Path
 import sys
 
+from ttcx_bringup.launcher import pick_domain
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT / 'scripts'))
-
-from ttcx_launch import pick_domain  # noqa: E402
 
 
 def main(argv):

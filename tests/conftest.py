@@ -10,10 +10,9 @@ import time
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT / 'scripts'))
 sys.path.insert(0, str(ROOT / 'tests'))
 
-from ttcx_launch import pick_domain  # noqa: E402
+from ttcx_bringup.launcher import pick_domain  # noqa: E402
 
 
 @pytest.fixture

@@ -11,9 +11,9 @@ import time
 import numpy as np
 import pytest
 import rclpy
-from ttcx_msgs.msg import CameraAction, LinkState
+from ttcx_core.metrics import trace_differences
 from ttcx_core.ros import ros_io
-from ttcx_sim_bridge.monitor import trace_differences
+from ttcx_msgs.msg import CameraAction, LinkState
 
 from conftest import ROOT
 
@@ -24,7 +24,7 @@ LAUNCH = [sys.executable, str(ROOT / 'scripts/ttcx_launch.py'), str(ROOT / 'grap
 @pytest.mark.parametrize('variant', ['network', 'route'])
 def test_in_process_and_graph_runs_of_one_seed_are_the_same(spawn, ros_env, tmp_path, variant):
     from ttcx_controller.episode import EpisodeSpec, incidents_arg, run
-    from ttcx_controller.experiments import graph_args
+    from ttcx_controller.experiments.run import graph_args
     spec = EpisodeSpec(seed=2, begin_min=420.0, end_min=440.0, warmup_steps=8)
     if variant == 'route':  # route loss with exploration, a closure, the trip planner
         spec = EpisodeSpec(seed=5, begin_min=420.0, end_min=440.0, warmup_steps=8,

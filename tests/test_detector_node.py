@@ -8,9 +8,10 @@ import time
 import cv2
 import numpy as np
 import rclpy
-from ttcx_msgs.msg import CameraObservation
+from ttcx_core.geometry import Band, perspective_view
 from ttcx_core.ros import ros_io
-from ttcx_sim_bridge.render import Band, perspective_view, Renderer, RenderOptions, SyntheticRoad
+from ttcx_msgs.msg import CameraObservation
+from ttcx_sim_bridge.render import Renderer, RenderOptions, SyntheticRoad
 
 PRESETS = """presets:
   0: {width: 640, height: 360, length_m: 60.0, tilt: 0.25,

@@ -13,11 +13,11 @@ import time
 import pytest
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from ttcx_core.network import load_network
+from ttcx_core.ros import ros_io
+from ttcx_core.ros.network_msgs import network_to_msg
 from ttcx_msgs.msg import CameraState, NetworkDescription
 from ttcx_msgs.srv import SetTilt
-from ttcx_core.ros import ros_io
-from ttcx_core.network import load_network
-from ttcx_core.ros.network_msgs import network_to_msg
 
 from conftest import ROOT
 from helpers.onvif_endpoint import OnvifEndpoint

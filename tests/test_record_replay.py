@@ -17,7 +17,7 @@ import rclpy
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from conftest import LineWaiter, ROOT
-from ttcx_launch import pick_domain
+from ttcx_bringup.launcher import pick_domain
 
 LAUNCH = [sys.executable, str(ROOT / 'scripts/ttcx_launch.py'), str(ROOT / 'graphs/flatbush.yaml')]
 CLI = [sys.executable, '-m', 'ttcx_record.cli']

@@ -59,7 +59,7 @@ class Recorder:
 def lockstep_run(spawn, env, tmp_path, seed, tag):
     # each run on its own domain: nothing of an earlier run (transient-local history of a node
     # still shutting down) can reach this one
-    from ttcx_launch import pick_domain
+    from ttcx_bringup.launcher import pick_domain
     env = dict(env, ROS_DOMAIN_ID=str(pick_domain()))
     os.environ['ROS_DOMAIN_ID'] = env['ROS_DOMAIN_ID']
     rec = Recorder()

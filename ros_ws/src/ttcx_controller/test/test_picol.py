@@ -8,10 +8,10 @@ import pytest
 
 from ttcx_controller import persist
 from ttcx_controller.baselines import camera_rng, make_policy, PolicyConfig
-from ttcx_controller.picol import (coverage, Feedback, JointActions, LinkLoss, make_loss,
-                                   NetworkLoss, od_subgraph, orientation_masks, PiCOL, regret,
-                                   uncovered_share)
-from ttcx_core.network import load_network
+from ttcx_controller.picol import (Feedback, LinkLoss, make_loss, NetworkLoss, od_subgraph,
+                                   PiCOL)
+from ttcx_core.metrics import JointActions, regret, uncovered_share
+from ttcx_core.network import coverage, load_network, orientation_masks
 
 
 @pytest.fixture(scope='module')

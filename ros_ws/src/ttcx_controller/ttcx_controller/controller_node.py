@@ -28,16 +28,17 @@ import time
 
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
-from ttcx_msgs.msg import CameraAction, LinkState, NetworkDescription
-from ttcx_msgs.srv import SetTilt
 from ttcx_core import validate
+from ttcx_core.network import coverage, orientation_masks
 from ttcx_core.ros import ros_io
 from ttcx_core.ros.health import NodeHealth
 from ttcx_core.ros.network_msgs import in_network_order, network_from_msg
+from ttcx_msgs.msg import CameraAction, LinkState, NetworkDescription
+from ttcx_msgs.srv import SetTilt
 
 from . import persist
 from .baselines import camera_rng, make_policy, PolicyConfig, POLICIES
-from .picol import coverage, Feedback, make_loss, orientation_masks, TASKS
+from .picol import Feedback, make_loss, TASKS
 
 
 def check_state(msg: LinkState, index) -> str:

@@ -12,10 +12,11 @@ every policy of a seed; the graph runs the live twin and must agree.
 """
 
 from dataclasses import dataclass, field, replace
-from typing import Dict, List, Optional, Sequence, Tuple
+from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
-
+from ttcx_core.metrics import JointActions
+from ttcx_core.network import coverage, orientation_masks
 from ttcx_sim_bridge.cameras import Closure, ClosureSchedule, SimCameras
 from ttcx_sim_bridge.demand import DemandConfig
 from ttcx_sim_bridge.monitor import RunSummary
@@ -23,7 +24,7 @@ from ttcx_sim_bridge.sumo_import import load_scenario
 from ttcx_sim_bridge.sumo_sim import SimConfig, StepMeasurement, SumoSim
 
 from .baselines import camera_rng, make_policy, PolicyConfig
-from .picol import coverage, Feedback, JointActions, make_loss, orientation_masks
+from .picol import Feedback, make_loss
 
 @dataclass(frozen=True)
 class EpisodeSpec:
@@ -174,17 +175,6 @@ def run_episode(day: Day, spec: EpisodeSpec, predictor_model=None) -> RunSummary
 
 def run(spec: EpisodeSpec, day: Optional[Day] = None) -> RunSummary:
     return run_episode(day or record_day(spec), spec)
-
-
-def covers_from_trace(net, trace: Dict[str, np.ndarray]) -> np.ndarray:
-    """[steps, links] bool: the joint action (commanded orientations) of each step."""
-    ids = [c.camera_id for c in net.cameras]
-    out = np.zeros((len(trace['steps']), len(net.links)), dtype=bool)
-    for j in range(len(trace['steps'])):
-        acts = {cid: int(trace[f'orientation_{cid}'][j]) for cid in ids
-                if f'orientation_{cid}' in trace and trace[f'orientation_{cid}'][j] >= 0}
-        out[j] = coverage(net, acts)
-    return out
 
 
 def spec_from_args(args, **over) -> EpisodeSpec:

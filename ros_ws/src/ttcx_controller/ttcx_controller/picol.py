@@ -26,9 +26,10 @@ an orientation it had written off when traffic changes; 0 is the faithful PiCOL.
 
 from dataclasses import dataclass
 import itertools
-from typing import Dict, Mapping, Optional, Sequence, Tuple
+from typing import Dict, Optional, Tuple
 
 import numpy as np
+from ttcx_core.metrics import uncovered_share
 
 TASKS = ('network', 'route', 'link')
 
@@ -41,29 +42,6 @@ class Feedback:
     volumes: np.ndarray  # [links] fused volumes, veh/h
     travel_times: np.ndarray  # [links] fused travel times, s
     others: np.ndarray  # [links] bool: covered by the other cameras at this step
-
-
-def orientation_masks(net, camera_id: str) -> np.ndarray:
-    """[orientations, links] bool: the links each orientation of the camera covers."""
-    index = net.link_index()
-    cam = net.camera(camera_id)
-    masks = np.zeros((cam.num_orientations, len(net.links)), dtype=bool)
-    for k, o in enumerate(cam.orientations):
-        masks[k, [index[lid] for lid in o.link_ids]] = True
-    return masks
-
-
-def coverage(net, orientations: Mapping[str, int], exclude: str = '') -> np.ndarray:
-    """[links] bool: the OR of what the cameras in ``orientations`` cover (minus ``exclude``)."""
-    index = net.link_index()
-    out = np.zeros(len(net.links), dtype=bool)
-    for cam in net.cameras:
-        k = orientations.get(cam.camera_id)
-        if cam.camera_id == exclude or k is None:
-            continue
-        for lid in cam.orientations[k].link_ids:
-            out[index[lid]] = True
-    return out
 
 
 # -- losses ----------------------------------------------------------------------------------
@@ -163,14 +141,6 @@ def make_loss(task: str, net=None, origin: str = '', destination: str = ''):
             raise ValueError('task route needs the network, an origin and a destination node')
         return RouteLoss(od_subgraph(net, origin, destination))
     raise ValueError(f'unknown task {task!r}; known: {", ".join(TASKS)}')
-
-
-def uncovered_share(cover: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """L(a; w) for each row of ``cover`` ([..., links] bool)."""
-    total = float(w.sum())
-    if total <= 0:
-        return np.zeros(cover.shape[:-1])
-    return 1.0 - (cover.astype(np.float64) @ w) / total
 
 
 def draw(rng: np.random.Generator, probs: np.ndarray) -> int:
@@ -284,49 +254,3 @@ class Greedy:
 def _logsumexp(x: np.ndarray) -> float:
     m = float(np.max(x))
     return m + float(np.log(np.exp(x - m).sum()))
-
-
-# -- the joint action space: hindsight oracle and regret ---------------------------------------
-
-class JointActions:
-    """Every joint action of the network's cameras (the product of their orientations) as
-    coverage masks, for the hindsight oracle and regret (|A| = prod |A^i|)."""
-
-    def __init__(self, net, limit: int = 200_000):
-        self.cameras = [c.camera_id for c in net.cameras]
-        sizes = [c.num_orientations for c in net.cameras]
-        self.size = int(np.prod(sizes))
-        if self.size > limit:
-            raise ValueError(f'{self.size} joint actions: too many to enumerate (limit {limit})')
-        per = [orientation_masks(net, c) for c in self.cameras]
-        self.combos = np.array(list(itertools.product(*[range(s) for s in sizes])), dtype=int)
-        self.masks = np.zeros((self.size, len(net.links)), dtype=bool)
-        for j, m in enumerate(per):
-            self.masks |= m[self.combos[:, j]]
-
-    def best(self, w: np.ndarray) -> Dict[str, int]:
-        """The joint action covering the most weight (first one on ties)."""
-        j = int(np.argmax(self.masks.astype(np.float64) @ w))
-        return {c: int(self.combos[j, i]) for i, c in enumerate(self.cameras)}
-
-    def losses(self, w: np.ndarray) -> np.ndarray:
-        return uncovered_share(self.masks, w)
-
-
-def regret(joint: JointActions, weights: Sequence[np.ndarray],
-           covers: Sequence[np.ndarray]) -> Dict[str, float]:
-    """Cumulative loss of the played joint actions against the best fixed joint action in
-    hindsight (true weights per step), and normalised by sqrt(2 T K ln K) (K = |A|)."""
-    w = np.asarray(weights, dtype=np.float64)
-    c = np.asarray(covers, dtype=bool)
-    if len(w) == 0:
-        return {'regret': float('nan'), 'normalized': float('nan'), 'steps': 0}
-    played = sum(float(uncovered_share(ci[None], wi)[0]) for ci, wi in zip(c, w))
-    fixed = np.zeros(joint.size)
-    for wi in w:
-        fixed += joint.losses(wi)
-    best = float(fixed.min())
-    t, k = len(w), joint.size
-    bound = float(np.sqrt(2.0 * t * k * np.log(k))) if k > 1 else 1.0
-    return {'regret': played - best, 'normalized': (played - best) / bound, 'steps': t,
-            'played_loss': played, 'best_fixed_loss': best}

@@ -12,6 +12,7 @@ import math
 from pathlib import Path
 from typing import Dict, List, Mapping, Sequence, Tuple
 
+import numpy as np
 import yaml
 
 NODE_KINDS = ('intersection', 'boundary')
@@ -312,3 +313,26 @@ def load_network(name_or_path: str) -> Network:
         return network_from_dict(data, source=str(path))
     except NetworkError as e:
         raise NetworkError(f'{path}: {e}') from e
+
+
+def orientation_masks(net, camera_id: str) -> np.ndarray:
+    """[orientations, links] bool: the links each orientation of the camera covers."""
+    index = net.link_index()
+    cam = net.camera(camera_id)
+    masks = np.zeros((cam.num_orientations, len(net.links)), dtype=bool)
+    for k, o in enumerate(cam.orientations):
+        masks[k, [index[lid] for lid in o.link_ids]] = True
+    return masks
+
+
+def coverage(net, orientations: Mapping[str, int], exclude: str = '') -> np.ndarray:
+    """[links] bool: the OR of what the cameras in ``orientations`` cover (minus ``exclude``)."""
+    index = net.link_index()
+    out = np.zeros(len(net.links), dtype=bool)
+    for cam in net.cameras:
+        k = orientations.get(cam.camera_id)
+        if cam.camera_id == exclude or k is None:
+            continue
+        for lid in cam.orientations[k].link_ids:
+            out[index[lid]] = True
+    return out

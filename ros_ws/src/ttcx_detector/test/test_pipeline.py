@@ -4,10 +4,10 @@ speeds from the preset's homography, slewing, and bad calibrations."""
 import numpy as np
 import pytest
 
+from ttcx_core.geometry import Band, perspective_view
 from ttcx_detector.pipeline import (CalibrationError, check_homography, count_clip,
                                     CountingCore, preset_from_dict)
-from ttcx_sim_bridge.render import (Band, perspective_view, Renderer, RenderOptions,
-                                    SyntheticRoad)
+from ttcx_sim_bridge.render import Renderer, RenderOptions, SyntheticRoad
 
 
 @pytest.fixture(scope='module')

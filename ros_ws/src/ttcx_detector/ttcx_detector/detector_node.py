@@ -161,7 +161,7 @@ class Detector(Node):
     def on_network(self, msg: NetworkDescription):
         if self.counter is not None:
             return
-        from ttcx_sim_bridge.twin_camera import twin_view
+        from ttcx_core.geometry import twin_view
         net = ros_io.network_or_exit(self, msg)
         try:
             cam = net.camera(self.camera_id)

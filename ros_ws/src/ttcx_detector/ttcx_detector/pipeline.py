@@ -21,8 +21,7 @@ from typing import Dict, List, Mapping, Optional, Tuple
 
 import cv2
 import numpy as np
-
-from ttcx_sim_bridge.render import Band, perspective_view, View
+from ttcx_core.geometry import Band, perspective_view, View
 
 from .backends import Mog2Detector  # noqa: F401  (the default backend, re-exported)
 

@@ -3,7 +3,7 @@
 The bag's ground truth, fused states, forecasts and observations are fed to the same
 ``ttcx_sim_bridge.monitor.RunSummary`` the monitor node fills live, so the ``trace.npz`` it writes
 is the monitor's, array for array; the metrics are the experiments' own functions
-(``ttcx_controller.experiments.network_metrics`` / ``link_metrics``) on that trace.
+(``ttcx_core.metrics.network_metrics`` / ``link_metrics``) on that trace.
 Writes ``summary.json``, ``summary.png``, ``trace.npz``, ``eval.json`` and ``eval.md`` into the
 output folder.
 """
@@ -75,7 +75,7 @@ def _clean(x):
 
 def evaluate(bag_path, out, warmup_steps: int = 60, store=None) -> Tuple[Dict, Path]:
     """The metrics of a recorded run; writes the files of the module docstring into ``out``."""
-    from ttcx_controller.experiments import link_metrics, network_metrics
+    from ttcx_core.metrics import link_metrics, network_metrics
     out = Path(out)
     with bag.BagReader(bag_path, store) as reader:
         net, summary = summary_from_bag(reader)

@@ -7,13 +7,7 @@ fused state, the forecasts and the cameras' orientations; ``write()`` leaves ``s
 computed from: the same file whether the run was in-process or through the graph) in the run
 folder.
 
-Metrics per hour k, the paper's Eq. obs-maemape and fu-maemape (L1 norms over links, averaged
-over the hour's steps; s the true volumes, a the joint action, s^c = s * a, s^f the fused state):
-
-- ObsMAE = mean ||s^c - s||_1 (volume the cameras missed), ObsMAPE = mean ||s^c - s||_1 / ||s||_1
-  (1 - ObsMAPE is the captured share);
-- FusionMAE = mean ||s^f - s||_1, FusionMAPE = mean ||s^f - s||_1 / ||s||_1
-  (links with no estimate yet count as 0).
+The hourly metrics (ObsMAE / ObsMAPE / FusionMAE / FusionMAPE) are ``ttcx_core.metrics``.
 """
 
 from dataclasses import dataclass, field
@@ -24,6 +18,7 @@ import pickle
 from typing import Dict, List, Optional, Sequence
 
 import numpy as np
+from ttcx_core.metrics import hourly_rows
 
 STATE_FORMAT = 'ttcx-monitor-state/1'
 STATE_FIELDS = ('truth', 'fused', 'observed', 'orientations', 'truth_tt', 'fused_tt',
@@ -178,44 +173,3 @@ class RunSummary:
         fig.tight_layout()
         fig.savefig(path, dpi=90)
         plt.close(fig)
-
-
-def trace_differences(a: Dict[str, np.ndarray], b: Dict[str, np.ndarray]) -> List[str]:
-    """Keys of two traces that differ (floats to 1e-9, NaN equal to NaN); [] = the same run."""
-    bad = sorted(set(a) ^ set(b))
-    for k in sorted(set(a) & set(b)):
-        x, y = np.asarray(a[k]), np.asarray(b[k])
-        if x.shape != y.shape:
-            bad.append(f'{k} (shape {x.shape} vs {y.shape})')
-        elif x.dtype.kind == 'f':
-            if not np.allclose(x, y, rtol=1e-9, atol=1e-9, equal_nan=True):
-                bad.append(k)
-        elif not np.array_equal(x, y):
-            bad.append(k)
-    return bad
-
-
-def hourly_rows(trace: Dict[str, np.ndarray]) -> List[Dict]:
-    """The hourly metrics (module docstring) of a trace (``RunSummary.trace()`` / trace.npz)."""
-    step_s = float(trace['step_s'])
-    per_hour = max(1, int(round(3600 / step_s)))
-    rows = []
-    for h0 in range(0, len(trace['steps']), per_hour):
-        sl = slice(h0, h0 + per_hour)
-        s, f, a = trace['truth'][sl], trace['fused'][sl], trace['observed'][sl]
-        total = s.sum(axis=1)
-        ok = total > 0
-        missed = (s * ~a).sum(axis=1)  # ||s^c - s||_1
-        ferr = np.abs(np.nan_to_num(f, nan=0.0) - s).sum(axis=1)  # ||s^f - s||_1
-        rows.append({
-            'hour': float(trace['start_s']) / 3600 + h0 * step_s / 3600,
-            'steps': int(len(s)),
-            'obs_mae': _mean(missed), 'obs_mape': _mean(missed[ok] / total[ok]),
-            'fusion_mae': _mean(ferr), 'fusion_mape': _mean(ferr[ok] / total[ok]),
-            'network_volume': float(total.mean())})
-    return rows
-
-
-def _mean(x) -> float:
-    x = np.asarray(x, dtype=np.float64)
-    return float(x.mean()) if x.size else float('nan')

@@ -1,7 +1,8 @@
 """Rendered camera frames of a road view, with the exact truth alongside (pure Python + OpenCV).
 
-A preset's view is a ground plane in metres (x along the road, y across it) mapped to pixels by
-a homography; each link direction the preset covers is a band of lanes on that plane. Vehicles
+A preset's view (``ttcx_core.geometry``: a ground plane in metres, x along the road, y across it,
+mapped to pixels by a homography; each link direction the preset covers is a band of lanes on
+that plane) is drawn here with OpenCV. Vehicles
 (positions along their link in metres, lane, length, width) are drawn as shaded boxes on an
 asphalt background with lane markings; optional sensor noise, a lighting gain and occluding
 poles. Positions come from SUMO (``vehicle.getLanePosition``) in the twin, or from
@@ -14,54 +15,7 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import cv2
 import numpy as np
-
-
-@dataclass(frozen=True)
-class Band:
-    """One link direction in the view: its lanes span ``y0_m .. y0_m + lanes * lane_w_m``; traffic
-    moves towards +x (``direction`` +1) or -x (-1)."""
-
-    link_id: str
-    y0_m: float
-    lanes: int = 1
-    direction: int = 1
-    lane_w_m: float = 3.5
-
-
-@dataclass(frozen=True)
-class View:
-    """A preset's geometry: the visible stretch ``0 .. length_m`` of road, the bands, and the
-    homography from ground metres to pixels."""
-
-    width: int
-    height: int
-    length_m: float
-    bands: Tuple[Band, ...]
-    homography: np.ndarray  # 3x3, (x_m, y_m, 1) -> pixels
-
-    @property
-    def road_w_m(self) -> float:
-        return max(b.y0_m + b.lanes * b.lane_w_m for b in self.bands)
-
-    def to_px(self, pts_m: np.ndarray) -> np.ndarray:
-        p = cv2.perspectiveTransform(np.asarray(pts_m, np.float64).reshape(-1, 1, 2),
-                                     self.homography)
-        return p.reshape(-1, 2)
-
-
-def perspective_view(width: int, height: int, length_m: float, bands: Sequence[Band],
-                     tilt: float = 0.25) -> View:
-    """A view looking along the road from one side: the far edge of the road is drawn ``tilt``
-    narrower than the near one (0 = top-down)."""
-    road_w = max(b.y0_m + b.lanes * b.lane_w_m for b in bands)
-    margin_x, margin_y = 0.04 * width, 0.12 * height
-    near, far = height - margin_y, margin_y
-    shrink = tilt * width / 2
-    src = np.float32([[0, 0], [length_m, 0], [length_m, road_w], [0, road_w]])
-    dst = np.float32([[margin_x + shrink, far], [width - margin_x - shrink, far],
-                      [width - margin_x, near], [margin_x, near]])
-    return View(width, height, float(length_m), tuple(bands),
-                cv2.getPerspectiveTransform(src, dst).astype(np.float64))
+from ttcx_core.geometry import View
 
 
 @dataclass

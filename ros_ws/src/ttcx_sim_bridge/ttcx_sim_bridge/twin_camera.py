@@ -13,23 +13,9 @@ counting line should see.
 from typing import Dict, List, Tuple
 
 import numpy as np
+from ttcx_core.geometry import twin_view
 
-from .render import Band, perspective_view, Renderer, RenderOptions, Vehicle, View
-
-
-def twin_view(net, camera_id: str, orientation: int, visible_m: float = 60.0,
-              width: int = 640, height: int = 360) -> View:
-    """The rendered view of a camera orientation: a band per covered link, inbound links moving
-    towards +x (the camera's junction), outbound ones away. The detector builds the same view
-    from the network description (its preset for that orientation)."""
-    cam = net.camera(camera_id)
-    links = {lk.id: lk for lk in net.links}
-    bands, y = [], 0.0
-    for lid in cam.orientations[orientation].link_ids:
-        lk = links[lid]
-        bands.append(Band(lid, y, lk.lanes, 1 if lk.to_node == cam.node_id else -1))
-        y += lk.lanes * 3.5
-    return perspective_view(width, height, float(visible_m), bands)
+from .render import Renderer, RenderOptions, Vehicle
 
 
 class TwinCameraView:

@@ -1,0 +1,552 @@
+#!/usr/bin/env python3
+"""ttcx_launch: start a described TTC-X node graph as separate OS processes over DDS.
+
+    python -m ttcx_bringup.launcher GRAPH [options]    (./ttcx launch, scripts/ttcx_launch.py)
+
+The PyPI ROS 2 wheels have no ``ros2 launch``; this is the launcher for such machines
+(``*.launch.py`` files serve full ROS installs). A graph file (``graphs/*.yaml``) names the nodes,
+the cameras, parameters files and the scenario; every node runs as its own process, its output is
+streamed with a ``[node]`` prefix (and kept per node under ``--log-dir``), SIGINT/SIGTERM are
+forwarded for a clean shutdown, and a node that dies unexpectedly either is respawned
+(``--respawn`` or ``respawn: true``) or takes the graph down with a non-zero exit.
+
+Each run is isolated: its own ROS_DOMAIN_ID (a free one is picked unless ``--domain-id`` or
+ROS_DOMAIN_ID is given) and ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST unless the environment says
+otherwise.
+
+Exit status: 0 clean; 1 a node died unexpectedly (or a required node failed); 2 bad graph or
+arguments, or DDS-Security asked for (ROS_SECURITY_ENABLE=true) where the DDS has none (nothing
+was started). With security enabled every node runs in the enclave ``/ttcx/<node name>``.
+
+Graph file::
+
+    name: flatbush
+    args:                         # ${name} in node names/parameters; override: --arg name=value;
+                                  #   ${run_dir} (the run folder) is built in
+      scenario: flatbush          #   (a value that is exactly "${name}" keeps the arg's type)
+      seed: 0
+    cameras: ["1", "2"]           # ${camera} for per_camera nodes; --cameras / --num-cameras
+    use_sim_time: false
+    nodes:
+      - name: network             # node name (also its process and log prefix)
+        package: ttcx_core
+        executable: network_node
+        params: [ttcx_core/network.yaml]  # <package>/<file> = share/<package>/config/<file>,
+                                                # or a path (relative to the graph file)
+        parameters: {scenario: "${scenario}"}
+        required: false           # true: when this node exits, the graph shuts down
+        respawn: false            # true: restart it when it dies
+        respawn_delay: 1.0        # seconds
+      - name: controller_${camera}
+        per_camera: true          # one instance per camera; or a string of comma-separated
+        ...                       #   camera ids, e.g. "${vision}" ("all"; "" = no instance)
+"""
+
+import argparse
+from dataclasses import dataclass, field
+import os
+from pathlib import Path
+import random
+import re
+import shlex
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+from typing import Dict, List, Optional
+
+from ttcx_core.security import security_problem
+import yaml
+
+OK_SHUTDOWN_CODES = {0, -signal.SIGINT, 130, -signal.SIGTERM, 143}
+NODE_KEYS = {'name', 'package', 'executable', 'params', 'parameters', 'per_camera', 'required',
+             'respawn', 'respawn_delay', 'args'}
+GRAPH_KEYS = {'name', 'description', 'args', 'cameras', 'use_sim_time', 'nodes'}
+
+
+class GraphError(Exception):
+    """The graph or the arguments are wrong; nothing has been started."""
+
+
+@dataclass
+class NodeSpec:
+    name: str
+    package: str
+    executable: str
+    command: List[str]
+    params_files: List[Path]
+    parameters: Dict[str, object]
+    required: bool = False
+    respawn: bool = False
+    respawn_delay: float = 1.0
+
+
+@dataclass
+class Proc:
+    spec: NodeSpec
+    popen: Optional[subprocess.Popen] = None
+    respawns: int = 0
+    started: float = 0.0
+    reader: Optional[threading.Thread] = None
+    done: bool = False
+    exit_codes: List[int] = field(default_factory=list)
+
+
+# ---------------------------------------------------------------------------------------------
+# graph file -> node specs (all checks happen here, before anything starts)
+
+def _subst(value, env: Dict[str, object]):
+    """Replace ${key} in strings. A value that is exactly one ${key} takes that key's own type
+    (``seed: "${seed}"`` stays an integer, ``camera_id: "${camera}"`` a string)."""
+    if isinstance(value, str):
+        whole = re.fullmatch(r'\$\{(\w+)\}', value)
+        if whole and whole.group(1) in env:
+            return env[whole.group(1)]
+        def rep(m):
+            key = m.group(1)
+            if key not in env:
+                raise GraphError(f'unknown substitution ${{{key}}} (known: {", ".join(env)})')
+            return str(env[key])
+        return re.sub(r'\$\{(\w+)\}', rep, value)
+    if isinstance(value, list):
+        return [_subst(v, env) for v in value]
+    if isinstance(value, dict):
+        return {k: _subst(v, env) for k, v in value.items()}
+    return value
+
+
+def per_camera(value, cameras: List[str], env: Dict, where: str) -> List[str]:
+    """The cameras a node is instantiated for: all of them (``true``), none (``false``/``""``),
+    or the ids of a comma-separated string after substitution (``"all"`` = every camera)."""
+    if isinstance(value, bool):
+        return list(cameras) if value else []
+    if not isinstance(value, str):
+        raise GraphError(f'{where}: true, false or a comma-separated string of camera ids')
+    text = str(_subst(value, env)).strip()
+    if text == 'all':
+        return list(cameras)
+    ids = [c.strip() for c in text.split(',') if c.strip()]
+    bad = [c for c in ids if c not in cameras]
+    if bad:
+        raise GraphError(f'{where}: {value!r} names cameras {", ".join(bad)} that the run does '
+                         f'not have ({", ".join(cameras)})')
+    return ids
+
+
+def find_executable(package: str, executable: str) -> Path:
+    try:
+        from ament_index_python.packages import get_package_prefix, PackageNotFoundError
+    except ImportError as e:  # pragma: no cover - only outside the TTC-X environment
+        raise GraphError('ament_index_python not importable: run from the TTC-X environment '
+                         '(. scripts/env.sh or ./ttcx launch)') from e
+    try:
+        prefix = Path(get_package_prefix(package))
+    except (PackageNotFoundError, ValueError):
+        raise GraphError(f'package {package!r} not found in AMENT_PREFIX_PATH '
+                         '(is the workspace built? run scripts/setup.sh)') from None
+    exe = prefix / 'lib' / package / executable
+    if not (exe.is_file() and os.access(exe, os.X_OK)):
+        have = sorted(p.name for p in (prefix / 'lib' / package).glob('*')) \
+            if (prefix / 'lib' / package).is_dir() else []
+        raise GraphError(f'package {package!r} has no executable {executable!r} '
+                         f'(it has: {", ".join(have) or "none"})')
+    return exe
+
+
+def resolve_params_file(ref: str, graph_dir: Path) -> Path:
+    p = Path(ref).expanduser()
+    candidates = [p if p.is_absolute() else graph_dir / p, Path.cwd() / p]
+    if not p.is_absolute() and len(p.parts) == 2:
+        try:
+            from ament_index_python.packages import get_package_share_directory
+            share = Path(get_package_share_directory(p.parts[0]))
+            candidates.append(share / 'config' / p.parts[1])
+        except (ImportError, LookupError, ValueError):
+            pass
+    for c in candidates:
+        if c.is_file():
+            try:
+                yaml.safe_load(c.read_text())
+            except yaml.YAMLError as e:
+                raise GraphError(f'parameters file {c} is not valid YAML: {e}') from None
+            return c.resolve()
+    raise GraphError(f'parameters file {ref!r} not found (looked at: '
+                     f'{", ".join(str(c) for c in candidates)})')
+
+
+def load_graph(path: Path, args, run_dir: Optional[Path] = None) -> List[NodeSpec]:
+    if not path.is_file():
+        raise GraphError(f'graph file {path} not found')
+    try:
+        graph = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as e:
+        raise GraphError(f'graph file {path} is not valid YAML: {e}') from None
+    if not isinstance(graph, dict) or not isinstance(graph.get('nodes'), list):
+        raise GraphError(f'{path}: needs a top-level mapping with a "nodes" list')
+    for key in graph:
+        if key not in GRAPH_KEYS:
+            raise GraphError(f'{path}: unknown key {key!r} '
+                             f'(known: {", ".join(sorted(GRAPH_KEYS))})')
+    cameras = [str(c) for c in graph.get('cameras') or []]
+    if args.cameras:
+        cameras = [c.strip() for c in args.cameras.split(',') if c.strip()]
+    if args.num_cameras is not None:
+        if not 0 <= args.num_cameras <= len(cameras):
+            raise GraphError(f'--num-cameras {args.num_cameras}: the graph has '
+                             f'{len(cameras)} cameras ({", ".join(cameras)})')
+        cameras = cameras[:args.num_cameras]
+    env = graph.get('args') or {}
+    if not isinstance(env, dict):
+        raise GraphError(f'{path}: args must be a mapping of name -> default value')
+    env = {str(k): v for k, v in env.items()}
+    if 'run_dir' in env:
+        raise GraphError(f'{path}: args: run_dir is built in (the run folder); use another name')
+    overrides = list(args.arg or [])
+    if args.scenario is not None:
+        overrides.append(f'scenario={args.scenario}')
+    if args.seed is not None:
+        overrides.append(f'seed={args.seed}')
+    for item in overrides:
+        key, sep, value = item.partition('=')
+        if not sep or key not in env:
+            raise GraphError(f"--arg {item!r}: expected NAME=VALUE with NAME one of the graph's "
+                             f'args ({", ".join(env) or "none"})')
+        new = yaml.safe_load(value) if value else ''
+        if isinstance(env[key], str):
+            new = value  # a string arg stays a string
+        elif isinstance(env[key], float) and isinstance(new, int) and not isinstance(new, bool):
+            new = float(new)
+        elif type(new) is not type(env[key]):
+            raise GraphError(f'--arg {item!r}: {key} takes a {type(env[key]).__name__}')
+        env[key] = new
+    env['run_dir'] = str(run_dir or Path.cwd())
+    use_sim_time = bool(graph.get('use_sim_time', False))
+    specs: List[NodeSpec] = []
+    for i, raw in enumerate(graph['nodes']):
+        where = f'{path}: nodes[{i}]'
+        if not isinstance(raw, dict):
+            raise GraphError(f'{where}: expected a mapping')
+        for key in raw:
+            if key not in NODE_KEYS:
+                raise GraphError(f'{where}: unknown key {key!r} '
+                                 f'(known: {", ".join(sorted(NODE_KEYS))})')
+        for key in ('name', 'package', 'executable'):
+            if not isinstance(raw.get(key), str) or not raw[key]:
+                raise GraphError(f'{where}.{key}: required string')
+        instances = [{'camera': c} for c in per_camera(raw.get('per_camera', False), cameras,
+                                                      env, f'{where}.per_camera')]
+        if not raw.get('per_camera'):
+            instances = [{}]
+        for inst in instances:
+            e = dict(env, **inst)
+            name = _subst(raw['name'], e)
+            if not re.fullmatch(r'[A-Za-z][A-Za-z0-9_]*', name):
+                raise GraphError(f'{where}.name: {name!r} is not a valid ROS node name')
+            exe = find_executable(raw['package'], raw['executable'])
+            params = [resolve_params_file(_subst(p, e), path.parent)
+                      for p in raw.get('params', [])]
+            parameters = _subst(dict(raw.get('parameters') or {}), e)
+            if use_sim_time:
+                parameters.setdefault('use_sim_time', True)
+            extra = [str(a) for a in _subst(list(raw.get('args') or []), e)]
+            specs.append(NodeSpec(name=name, package=raw['package'],
+                                  executable=raw['executable'], command=[str(exe)] + extra,
+                                  params_files=params, parameters=parameters,
+                                  required=bool(raw.get('required', False)),
+                                  respawn=bool(raw.get('respawn', False)) or args.respawn,
+                                  respawn_delay=float(raw.get('respawn_delay', 1.0))))
+    names = [s.name for s in specs]
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise GraphError(f'{path}: duplicate node names: {", ".join(dup)}')
+    by_name = {s.name: s for s in specs}
+
+    def known(name, flag):
+        if name not in by_name:
+            raise GraphError(f'{flag}: unknown node {name!r} (nodes: {", ".join(names)})')
+        return by_name[name]
+
+    for item in args.params_file or []:
+        node, sep, file = item.partition('=')
+        if not sep:
+            raise GraphError(f'--params-file {item!r}: expected NODE=PATH')
+        known(node, '--params-file').params_files.append(resolve_params_file(file, Path.cwd()))
+    for item in args.set or []:
+        m = re.fullmatch(r'([A-Za-z][A-Za-z0-9_]*)\.([A-Za-z_][\w.]*)=(.*)', item)
+        if not m:
+            raise GraphError(f'--set {item!r}: expected NODE.PARAM=VALUE')
+        spec = known(m.group(1), '--set')
+        value = yaml.safe_load(m.group(3)) if m.group(3) else ''
+        old = spec.parameters.get(m.group(2))
+        if isinstance(old, str) and not isinstance(value, str):
+            value = m.group(3)  # keep the graph's type: camera_id "1" stays a string
+        spec.parameters[m.group(2)] = value
+    if args.only:
+        keep = [known(n.strip(), '--only') for n in args.only.split(',') if n.strip()]
+        specs = [s for s in specs if s in keep]
+    return specs
+
+
+# ---------------------------------------------------------------------------------------------
+# running
+
+def domain_is_free(domain: int) -> bool:
+    """True when no DDS participant on this host holds the domain's discovery ports."""
+    for port in (7400 + 250 * domain, 7410 + 250 * domain):
+        s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        try:
+            s.bind(('', port))
+        except OSError:
+            return False
+        finally:
+            s.close()
+    return True
+
+
+def pick_domain() -> int:
+    candidates = list(range(1, 101))
+    random.Random(os.getpid() ^ time.time_ns()).shuffle(candidates)
+    for d in candidates:
+        if domain_is_free(d):
+            return d
+    raise GraphError('no free ROS_DOMAIN_ID in 1..100; pass --domain-id')
+
+
+class Launcher:
+
+    def __init__(self, specs: List[NodeSpec], env: Dict[str, str], run_dir: Path,
+                 max_respawns: int, sigint_timeout: float, color: bool):
+        self.procs = [Proc(s) for s in specs]
+        self.env = env
+        self.run_dir = run_dir
+        self.max_respawns = max_respawns
+        self.sigint_timeout = sigint_timeout
+        self.color = color
+        self.lock = threading.Lock()
+        self.stop_reason: Optional[str] = None
+        self.failed = False
+
+    def say(self, text: str):
+        with self.lock:
+            print(f'[ttcx_launch] {text}', flush=True)
+
+    def _params_file(self, spec: NodeSpec) -> Path:
+        f = self.run_dir / 'params' / f'{spec.name}.yaml'
+        f.parent.mkdir(parents=True, exist_ok=True)
+        f.write_text(yaml.safe_dump({spec.name: {'ros__parameters': spec.parameters}}))
+        return f
+
+    def command(self, spec: NodeSpec) -> List[str]:
+        cmd = list(spec.command) + ['--ros-args', '-r', f'__node:={spec.name}']
+        for f in spec.params_files:
+            cmd += ['--params-file', str(f)]
+        if spec.parameters:
+            cmd += ['--params-file', str(self._params_file(spec))]
+        if self.env.get('ROS_SECURITY_ENABLE', '').lower() == 'true':
+            cmd += ['--enclave', f'/ttcx/{spec.name}']  # docker/sros2_keystore.sh makes them
+        return cmd
+
+    def start(self, proc: Proc):
+        cmd = self.command(proc.spec)
+        log = open(self.run_dir / 'logs' / f'{proc.spec.name}.log', 'ab')
+        env = dict(self.env, TTCX_RESPAWN_COUNT=str(proc.respawns))  # for its /diagnostics
+        proc.popen = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE,
+                                      stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                      start_new_session=True)
+        proc.started = time.monotonic()
+        proc.reader = threading.Thread(target=self._pump, args=(proc, proc.popen, log),
+                                       daemon=True)
+        proc.reader.start()
+        self.say(f'started {proc.spec.name} (pid {proc.popen.pid}): {shlex.join(cmd)}')
+
+    def _pump(self, proc: Proc, popen: subprocess.Popen, log):
+        idx = self.procs.index(proc)
+        prefix = f'[{proc.spec.name}] '
+        if self.color:
+            prefix = f'\033[{31 + idx % 6}m{prefix}\033[0m'
+        with log:
+            for line in iter(popen.stdout.readline, b''):
+                log.write(line)
+                log.flush()
+                with self.lock:
+                    sys.stdout.write(prefix + line.decode(errors='replace'))
+                    sys.stdout.flush()
+
+    def request_stop(self, reason: str):
+        if self.stop_reason is None:
+            self.stop_reason = reason
+
+    def run(self, duration: Optional[float]) -> int:
+        for p in self.procs:
+            self.start(p)
+        deadline = time.monotonic() + duration if duration else None
+        while self.stop_reason is None:
+            time.sleep(0.05)
+            if deadline and time.monotonic() >= deadline:
+                self.request_stop(f'--duration {duration} s reached')
+            for p in self.procs:
+                if p.done or p.popen.poll() is None:
+                    continue
+                code = p.popen.returncode
+                p.exit_codes.append(code)
+                p.reader.join(timeout=2)
+                what = describe_exit(code)
+                if p.spec.required:
+                    self.say(f'{p.spec.name} {what}; it is required: shutting the graph down')
+                    if code != 0:
+                        self.failed = True
+                    p.done = True
+                    self.request_stop(f'required node {p.spec.name} exited')
+                elif code == 0:
+                    self.say(f'{p.spec.name} finished ({what})')
+                    p.done = True
+                elif p.spec.respawn and p.respawns < self.max_respawns:
+                    p.respawns += 1
+                    self.say(f'{p.spec.name} died unexpectedly ({what}); respawn '
+                             f'{p.respawns}/{self.max_respawns} in {p.spec.respawn_delay} s')
+                    time.sleep(p.spec.respawn_delay)
+                    self.start(p)
+                else:
+                    self.say(f'ERROR: {p.spec.name} died unexpectedly ({what}); '
+                             'shutting the graph down')
+                    self.failed = True
+                    p.done = True
+                    self.request_stop(f'{p.spec.name} died')
+            if all(p.done for p in self.procs):
+                self.request_stop('every node has exited')
+        self.say(f'shutting down: {self.stop_reason}')
+        self.shutdown()
+        return 1 if self.failed else 0
+
+    def shutdown(self):
+        alive = [p for p in self.procs if p.popen and p.popen.poll() is None]
+        for sig, wait in ((signal.SIGINT, self.sigint_timeout), (signal.SIGTERM, 5.0),
+                          (signal.SIGKILL, 5.0)):
+            for p in alive:
+                try:
+                    os.killpg(p.popen.pid, sig)
+                except ProcessLookupError:
+                    pass
+            end = time.monotonic() + wait
+            while time.monotonic() < end and any(p.popen.poll() is None for p in alive):
+                time.sleep(0.05)
+            left = [p for p in alive if p.popen.poll() is None]
+            if left and sig != signal.SIGKILL:
+                self.say(f'{", ".join(p.spec.name for p in left)} ignored '
+                         f'{signal.Signals(sig).name} for {wait} s; escalating')
+            alive = left
+            if not alive:
+                break
+        for p in self.procs:
+            if p.reader:
+                p.reader.join(timeout=2)
+            if p.popen and not p.done:
+                code = p.popen.returncode
+                p.exit_codes.append(code)
+                p.done = True
+                if code not in OK_SHUTDOWN_CODES:
+                    self.say(f'ERROR: {p.spec.name} did not shut down cleanly '
+                             f'({describe_exit(code)})')
+                    self.failed = True
+        summary = ', '.join(f'{p.spec.name}='
+                            f'{describe_exit(p.exit_codes[-1]) if p.exit_codes else "?"}'
+                            + (f' (respawned {p.respawns}x)' if p.respawns else '')
+                            for p in self.procs)
+        self.say(f'stopped: {summary}')
+
+
+def describe_exit(code: Optional[int]) -> str:
+    if code is None:
+        return 'running'
+    if code < 0:
+        try:
+            return f'killed by {signal.Signals(-code).name}'
+        except ValueError:
+            return f'killed by signal {-code}'
+    return f'exit code {code}'
+
+
+def build_env(args) -> Dict[str, str]:
+    env = dict(os.environ)
+    if args.domain_id is not None:
+        domain = args.domain_id
+    elif env.get('ROS_DOMAIN_ID', '').strip():
+        domain = int(env['ROS_DOMAIN_ID'])
+    else:
+        domain = pick_domain()
+    if not 0 <= domain <= 232:
+        raise GraphError(f'ROS_DOMAIN_ID {domain} out of range 0..232')
+    env['ROS_DOMAIN_ID'] = str(domain)
+    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    env['PYTHONUNBUFFERED'] = '1'
+    env['RCUTILS_LOGGING_BUFFERED_STREAM'] = '0'
+    env.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
+    # one id per launch: a respawned controller resumes its policy file only within its run
+    env['TTCX_RUN_ID'] = f'{time.strftime("%Y%m%d-%H%M%S")}-{os.getpid()}'
+    problem = security_problem(env)
+    if problem:
+        raise GraphError(problem)
+    return env
+
+
+def parse_args(argv=None):
+    ap = argparse.ArgumentParser(prog='ttcx launch', description=__doc__.split('\n\n')[0],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument('graph', type=Path, help='graph file (graphs/*.yaml)')
+    ap.add_argument('--cameras', help="comma-separated camera ids (default: the graph's)")
+    ap.add_argument('--num-cameras', type=int, help="only the first N of the graph's cameras")
+    ap.add_argument('--arg', action='append', metavar='NAME=VALUE',
+                    help="override one of the graph's args (repeatable)")
+    ap.add_argument('--scenario', help='shortcut for --arg scenario=...')
+    ap.add_argument('--seed', type=int, help='shortcut for --arg seed=...')
+    ap.add_argument('--params-file', action='append', metavar='NODE=PATH',
+                    help='extra parameters file for one node (repeatable)')
+    ap.add_argument('--set', action='append', metavar='NODE.PARAM=VALUE',
+                    help='set one parameter of one node (repeatable)')
+    ap.add_argument('--only', metavar='NAME,...', help='start only these nodes')
+    ap.add_argument('--domain-id', type=int, help='ROS_DOMAIN_ID (default: ROS_DOMAIN_ID or a '
+                                                  'free one)')
+    ap.add_argument('--respawn', action='store_true', help='respawn every node that dies')
+    ap.add_argument('--max-respawns', type=int, default=5, help='per node (default 5)')
+    ap.add_argument('--duration', type=float, help='stop cleanly after this many seconds')
+    ap.add_argument('--sigint-timeout', type=float, default=10.0,
+                    help='seconds a node gets to exit after SIGINT before SIGTERM (default 10)')
+    ap.add_argument('--log-dir', type=Path, help='run folder for logs and generated params '
+                                                 '(default runs/launch-<time>)')
+    ap.add_argument('--dry-run', action='store_true', help='check the graph, print, start nothing')
+    return ap.parse_args(argv)
+
+
+def main(argv=None) -> int:
+    args = parse_args(argv)
+    run_dir = (args.log_dir or Path('runs') / time.strftime('launch-%Y%m%d-%H%M%S')).resolve()
+    try:
+        specs = load_graph(args.graph.resolve(), args, run_dir)
+        if not specs:
+            raise GraphError('the graph has no nodes to start')
+        env = build_env(args)
+    except GraphError as e:
+        print(f'[ttcx_launch] ERROR: {e}', file=sys.stderr, flush=True)
+        return 2
+    (run_dir / 'logs').mkdir(parents=True, exist_ok=True)
+    launcher = Launcher(specs, env, run_dir, args.max_respawns, args.sigint_timeout,
+                        color=sys.stdout.isatty())
+    if args.dry_run:
+        for s in specs:
+            print(shlex.join(launcher.command(s)))
+        return 0
+    launcher.say(f'graph {args.graph} : {len(specs)} nodes, ROS_DOMAIN_ID={env["ROS_DOMAIN_ID"]}, '
+                 f'discovery {env["ROS_AUTOMATIC_DISCOVERY_RANGE"]}, logs in {run_dir}')
+
+    def on_signal(signum, _frame):
+        launcher.request_stop(f'{signal.Signals(signum).name} received')
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    return launcher.run(args.duration)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

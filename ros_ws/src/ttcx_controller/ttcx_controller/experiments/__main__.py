@@ -1,0 +1,7 @@
+"""``python -m ttcx_controller.experiments``: the command line (``cli.main``)."""
+
+import sys
+
+from .cli import main
+
+sys.exit(main())

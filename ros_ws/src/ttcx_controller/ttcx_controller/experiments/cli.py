@@ -1,0 +1,92 @@
+"""The experiments' command line: ``python -m ttcx_controller.experiments EXPERIMENT ...``."""
+
+import argparse
+from pathlib import Path
+import sys
+
+from ttcx_core.network import load_network
+
+from . import __doc__ as DOC
+from ..episode import EpisodeSpec, incidents_arg
+from .report import report_link, report_network, report_route
+from .run import run_all, VARIANTS
+
+
+def parse_args(argv=None):
+    ap = argparse.ArgumentParser(prog='python -m ttcx_controller.experiments',
+                                 description=DOC.split('\n\n')[0])
+    ap.add_argument('experiment', choices=sorted(VARIANTS))
+    ap.add_argument('--seeds', type=int, default=20, help='seeds 0..N-1 (paper: 20)')
+    ap.add_argument('--first-seed', type=int, default=0)
+    ap.add_argument('--out', type=Path, default=None, help='results folder')
+    ap.add_argument('--graph', action='store_true',
+                    help='run each variant through the node graph in lockstep (DDS)')
+    ap.add_argument('--workers', type=int, default=1, help='in-process: seeds in parallel')
+    ap.add_argument('--reuse', action='store_true',
+                    help='keep the traces already in --out/runs (resume an interrupted run, or '
+                         're-report); only missing runs are executed')
+    ap.add_argument('--variants', default='', help='comma-separated subset of the variants')
+    ap.add_argument('--begin-min', dest='begin_min', type=float, default=None)
+    ap.add_argument('--end-min', dest='end_min', type=float, default=None)
+    ap.add_argument('--warmup-steps', dest='warmup_steps', type=int, default=60)
+    ap.add_argument('--model', default='flatbush_stgp',
+                    help='predictor model ("" = persistence)')
+    ap.add_argument('--forecast-every', dest='forecast_every', type=int, default=5)
+    ap.add_argument('--closure', action='append', default=None,
+                    help='LINK@START_MIN+DURATION_MIN (route default 3-1@300+120, link '
+                         'default 2-1@300+120); "none" for no closure')
+    ap.add_argument('--origin', default='12')
+    ap.add_argument('--destination', default='8')
+    ap.add_argument('--trip-start', type=float, default=290.0)
+    ap.add_argument('--trips', type=int, default=30, help='route: trips, one per minute')
+    return ap.parse_args(argv)
+
+
+def main(argv=None) -> int:
+    a = parse_args(argv)
+    exp = a.experiment
+    closure = a.closure if a.closure is not None else \
+        {'network': [], 'route': ['3-1@300+120'], 'link': ['2-1@300+120']}[exp]
+    closure = [c for c in closure if c != 'none']
+    try:
+        incidents = incidents_arg(closure)
+    except ValueError as e:
+        print(f'error: {e}', file=sys.stderr)
+        return 2
+    begin = a.begin_min if a.begin_min is not None else 0.0
+    end = a.end_min if a.end_min is not None else \
+        (a.trip_start + a.trips + 20.0 if exp == 'route' else 1440.0)
+    base = EpisodeSpec(begin_min=begin, end_min=end, model=a.model,
+                       forecast_every=a.forecast_every, warmup_steps=a.warmup_steps,
+                       incidents=incidents, origin=a.origin if exp == 'route' else '',
+                       destination=a.destination if exp == 'route' else '')
+    names = list(VARIANTS[exp](base))
+    if a.variants:
+        names = [n for n in a.variants.split(',') if n]
+        unknown = [n for n in names if n not in VARIANTS[exp](base)]
+        if unknown:
+            print(f'error: unknown variants {unknown}; known: {list(VARIANTS[exp](base))}',
+                  file=sys.stderr)
+            return 2
+    if exp == 'route' and set(names) != {'picol', 'predictor_only'}:
+        print('error: route needs both variants', file=sys.stderr)
+        return 2
+    out = (a.out or Path('runs') / f'exp-{exp}').resolve()
+    out.mkdir(parents=True, exist_ok=True)
+    seeds = list(range(a.first_seed, a.first_seed + a.seeds))
+    net = load_network(base.scenario)
+    results = run_all(exp, base, seeds, names, out, a.graph, a.workers, a.reuse)
+    if exp == 'network':
+        text = report_network(net, results, out, base)
+    elif exp == 'link':
+        text = report_link(net, results, out, base)
+    else:
+        departures = [a.trip_start + i for i in range(a.trips)]
+        text = report_route(net, results, out, base, departures)
+    how = 'through the node graph (lockstep, DDS)' if a.graph else 'in-process'
+    cmd = ' '.join(argv if argv is not None else sys.argv[1:])
+    text += f'\n\nRun {how}: `python -m ttcx_controller.experiments {cmd}`\n'
+    (out / 'results.md').write_text(text)
+    print(text)
+    print(f'wrote {out}/results.md, results.csv and figures')
+    return 0
