@@ -7,7 +7,6 @@ import re
 import os
 import shutil
 import signal
-import subprocess
 import sys
 import time
 
@@ -188,7 +187,10 @@ def test_the_launcher_ends_the_graph_when_a_short_day_is_done(spawn, ros_env, tm
                                 '--log-dir', str(tmp_path)], ros_env)
     assert proc.wait(timeout=120) == 0, out.text()
     assert 'required node sumo_bridge exited' in out.text()
-    assert subprocess.run(['true']).returncode == 0
+    summary = json.loads((tmp_path / 'summary.json').read_text())  # the monitor's, at the end
+    assert 1 <= summary['steps'] <= 3, summary
+    assert {'sumo_bridge', 'monitor', 'controller_1', 'controller_2'} <= \
+        {f.stem for f in (tmp_path / 'logs').iterdir()}
 
 
 def test_the_bridge_runs_a_users_sumocfg_with_automatic_cameras(spawn, ros_env, tmp_path):
