@@ -12,6 +12,9 @@
   <exec_depend>ttcx_sim_bridge</exec_depend>
   <exec_depend>ttcx_predictor</exec_depend>
   <exec_depend>std_msgs</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>ttcx_core</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

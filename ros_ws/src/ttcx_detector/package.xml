@@ -12,6 +12,8 @@
   <exec_depend>ttcx_sim_bridge</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>ttcx_core</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -11,7 +11,8 @@
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>ttcx_msgs</exec_depend>
   <exec_depend>ttcx_sim_bridge</exec_depend>
-  <exec_depend>ttcx_controller</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>ttcx_core</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -14,6 +14,7 @@
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>ttcx_core</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
   <!-- eclipse-sumo / libsumo, OpenCV (PyPI; requirements/stack.txt): the twin and its frames -->
 
   <test_depend>python3-pytest</test_depend>

@@ -119,6 +119,11 @@ def test_observations_and_actions_are_checked_against_the_cameras():
     other = [lk for lk in NET.link_ids if lk not in ids][0]
     obs.camera_id, obs.link_ids = cam.camera_id, [other] + ids[1:]
     assert validate.observation_cause(obs, NET) == 'link not covered by the orientation'
+    obs.orientation, obs.link_ids = -1, [other] + ids[1:]  # a fixed sensor: any link, checked
+    assert validate.observation_cause(obs, NET) == ''
+    obs.volumes = [-1.0] * m
+    assert validate.observation_cause(obs, NET) == 'non-finite or negative volume'
+    obs.volumes = [600.0] * m
     act = CameraAction(camera_id=cam.camera_id, step=2, orientation=0, covered_link_ids=ids,
                        probabilities=[1.0] + [0.0] * (cam.num_orientations - 1))
     assert validate.action_cause(act, NET) == ''
