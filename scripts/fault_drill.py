@@ -8,6 +8,14 @@ states, camera actions, routes, the ROS graph) and, once the run has reached a k
 SIGKILLs that node's process (its pid from the launcher's ``started NAME (pid N)`` line). The
 next kill waits until the previous node is back and ``--gap-steps`` more steps went by.
 
+The drill never races the run: the bridge runs with ``lockstep_hold`` and the drill holds it
+(``/ttcx/lockstep_hold``) before the step after a kill's step, and after a kill before the step
+``--gap-steps`` later, until the killed node is back and the next kill is done; after the last
+kill's node is back it lets the run go to its end. So a kill happens exactly at its step and the
+run cannot end before every kill was made and recovered, however slow the machine. A stall of
+the bridge while it is held counts into "bridge stalled" (never more than until the node was
+back); held time is never a lockstep timeout.
+
 Per kill it measures: the wall time from the kill to the launcher's respawn, to the node's first
 log line, to its node name in the ROS graph and to its first publication (predictor: a fused
 state; controller: its camera's action; route planner: a route; the monitor publishes nothing);
@@ -74,6 +82,7 @@ class Observer:
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.node import Node
+        from std_msgs.msg import UInt64
         from ttcx_msgs.msg import CameraAction, LinkForecast, LinkState, RouteRecommendation
         from ttcx_sim_bridge import ros_io
         rclpy.init()
@@ -91,6 +100,10 @@ class Observer:
         self.node.create_subscription(CameraAction, ros_io.TOPIC_CAMERA_ACTIONS, self._action, q)
         self.node.create_subscription(RouteRecommendation, ros_io.TOPIC_ROUTE, self._route, q)
         self.node.create_subscription(LinkForecast, ros_io.TOPIC_FORECAST, self._forecast, q)
+        self.hold_pub = self.node.create_publisher(UInt64, ros_io.TOPIC_LOCKSTEP_HOLD,
+                                                   ros_io.QOS_LATCHED)
+        self.hold_msg = UInt64
+        self.held_before = None
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(self.node)
         self.running = True
@@ -124,6 +137,16 @@ class Observer:
     def _route(self, _msg):
         with self.lock:
             self.routes.append(time.monotonic())
+
+    def hold_before(self, step: int):
+        """Let the bridge publish the steps before index ``step`` (holds only open)."""
+        step = min(int(step), 2 ** 63 - 1)
+        if self.held_before is None or step > self.held_before:
+            self.held_before = step
+            self.hold_pub.publish(self.hold_msg(data=step))
+
+    def release(self):
+        self.hold_before(2 ** 63 - 1)
 
     def step(self) -> int:
         with self.lock:
@@ -227,6 +250,8 @@ def kill_one(args, obs: Observer, out: LauncherOutput, popen, name: str, at_step
     row['_t0'] = t0
     if name == 'sumo_bridge':  # required: the launcher shuts the graph down
         return row
+    # the run goes on while the node is away, but not past the earliest next kill
+    obs.hold_before(row['kill_step'] + args.gap_steps + 1)
     spawned = wait_until(lambda: pid_of(out, name, after=t0), args.back_timeout)
     if spawned is None:
         row['error'] = 'not respawned'
@@ -407,11 +432,14 @@ def main(argv=None) -> int:
            '--arg', f'end_min={args.begin_min + args.minutes}',
            '--arg', f'model={args.model}', '--arg', f'policy={args.policy}',
            # the bridge starts once the monitor and this drill's observer both hear the truth
-           '--set', 'sumo_bridge.min_truth_subscribers=2']
+           '--set', 'sumo_bridge.min_truth_subscribers=2',
+           # the drill holds the bridge at its kill steps (see the module docstring)
+           '--set', 'sumo_bridge.lockstep_hold=true']
     if args.lockstep_timeout is not None:
         cmd += ['--set', f'sumo_bridge.lockstep_timeout_s={float(args.lockstep_timeout)}']
     print(f'[fault_drill] {" ".join(cmd)}', flush=True)
     obs = Observer()
+    obs.hold_before(args.first_kill_step + 1)
     popen = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                              stdin=subprocess.DEVNULL, start_new_session=True)
     out = LauncherOutput(popen, run_dir / 'launcher.log')
@@ -427,7 +455,11 @@ def main(argv=None) -> int:
             print(f'[fault_drill] {json.dumps({k: v for k, v in row.items() if k[0] != "_"})}',
                   flush=True)
             rows.append(row)
+            if row.get('error'):
+                break
             target = row.get('back_step', row['kill_step']) + args.gap_steps
+            obs.hold_before(target + 1)
+        obs.release()  # every kill done and its node back: the run goes to its end
         try:
             code = popen.wait(timeout=max(1.0, args.timeout))
         except subprocess.TimeoutExpired:

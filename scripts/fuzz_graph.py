@@ -5,7 +5,12 @@ Runs graphs/flatbush.yaml in lockstep twice with one seed: once clean, once whil
 publishes garbage on /ttcx/observations, /ttcx/fused_state, /ttcx/ground_truth,
 /ttcx/camera_actions and /ttcx/forecast and calls /ttcx/set_tilt, /ttcx/inject_incident and
 /ttcx/plan_route with garbage requests (interleaved with the run: a quota after each step of the
-ground truth, in the first ``--garbage-share`` of the steps). It reports and checks:
+ground truth, in the first ``--garbage-share`` of the steps). It never races the run: the bridge
+runs with ``lockstep_hold`` and this process holds it (``/ttcx/lockstep_hold``) at most one step
+ahead of the garbage, so each step's quota goes out however slow the machine is, and before the
+run's end until every garbage service request was answered and every node's rejection counter
+(on /diagnostics) has counted what was delivered to it (or ``--settle-s`` passed). It reports
+and checks:
 
 - crashes: both graph runs exit 0 (a node dying takes the graph down non-zero);
 - corrupted state: the monitor's trace.npz of the two runs is identical (floats to 1e-9);
@@ -273,6 +278,7 @@ class Fuzzer:
     def __init__(self, net, quota: int, garbage_steps: int, rate_hz: float):
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
+        from std_msgs.msg import UInt64
         from ttcx_msgs.msg import CameraAction, CameraObservation, LinkForecast, LinkState
         from ttcx_msgs.srv import InjectIncident, PlanRoute, SetTilt
         from ttcx_sim_bridge import ros_io
@@ -280,6 +286,7 @@ class Fuzzer:
         self.rclpy = rclpy
         self.node = rclpy.create_node('ttcx_fuzzer')
         self.net = net
+        self.index = {lk: i for i, lk in enumerate(net.link_ids)}
         self.quota, self.garbage_steps = quota, garbage_steps
         self.period = 1.0 / rate_hz if rate_hz > 0 else 0.0  # 0: as fast as they are made
         self.rejected = {}  # node -> highest rejected_total heard
@@ -302,6 +309,20 @@ class Fuzzer:
         self.node.create_subscription(LinkState, ros_io.TOPIC_GROUND_TRUTH, self.on_truth,
                                       ros_io.QOS_STEP)
         self.lock = threading.Lock()
+        self.hold_msg = UInt64
+        self.hold_pub = self.node.create_publisher(UInt64, ros_io.TOPIC_LOCKSTEP_HOLD,
+                                                   ros_io.QOS_LATCHED)
+        self.held_before = -1
+
+    def hold_before(self, step: int):
+        """Let the bridge publish the steps before index ``step`` (holds only open)."""
+        step = min(int(step), 2 ** 63 - 1)
+        if step > self.held_before:
+            self.held_before = step
+            self.hold_pub.publish(self.hold_msg(data=step))
+
+    def release(self):
+        self.hold_before(2 ** 63 - 1)
 
     def on_diag(self, arr):
         for st in arr.status:
@@ -312,7 +333,10 @@ class Fuzzer:
                     self.rejected[name] = max(self.rejected.get(name, 0), int(v))
 
     def on_truth(self, msg):
-        if msg.ground_truth and len(msg.link_ids) == len(self.net.links):
+        # this node hears its own garbage on the ground-truth topic too: only a message the
+        # monitor would accept is the bridge's
+        from ttcx_sim_bridge import validate
+        if not validate.link_state_cause(msg, self.index, ground_truth=True):
             self.step = max(self.step, int(msg.step))
 
     def spin(self, seconds: float):
@@ -340,12 +364,14 @@ class Fuzzer:
         self.sent[kind] = self.sent.get(kind, 0) + 1
         return True
 
-    def run(self, total: int, seed: int):
-        """Send ``total`` garbage messages: ``quota`` after each ground-truth step, while the
-        step is below ``garbage_steps``; :return: messages sent."""
+    def run(self, total: int, seed: int, alive) -> int:
+        """Send ``total`` garbage messages: ``quota`` for each ground-truth step below
+        ``garbage_steps``, the bridge held at most one step ahead (``alive()`` false: the graph
+        is gone); :return: messages sent."""
         from hypothesis import given, HealthCheck, settings
         from hypothesis import seed as hseed
         state = {'step': -1, 'left': 0, 'n': 0}
+        self.hold_before(1)  # step 0, then wait for its garbage
 
         @hseed(seed)
         @settings(max_examples=total, database=None, deadline=None, derandomize=False,
@@ -354,16 +380,16 @@ class Fuzzer:
         def one(item):
             if state.get('done'):  # hypothesis still draws its examples: skip them fast
                 return
-            while state['left'] <= 0:
-                self.spin(0.02)
-                if self.step > state['step']:  # a quota per step, steps skipped included
-                    state['left'] += self.quota * (min(self.step, self.garbage_steps) -
-                                                   max(state['step'], 0) if state['step'] >= 0
-                                                   else 1)
-                    state['step'] = self.step
-                if self.step >= self.garbage_steps:
+            if state['left'] <= 0:  # this step's quota is out: on to the next step
+                while self.step <= state['step'] and alive():
+                    self.spin(0.02)
+                if self.step <= state['step'] or self.step >= self.garbage_steps:
                     state['done'] = True
                     return
+                state['step'] = self.step
+                state['left'] += self.quota
+                # the graph works on the next step while this one's garbage goes out
+                self.hold_before(state['step'] + 2)
             if not self.send(*item):  # the service is gone: the run is over
                 state['done'] = True
                 return
@@ -373,6 +399,12 @@ class Fuzzer:
                 self.rclpy.spin_once(self.node, timeout_sec=0.0)
         one()
         return state['n']
+
+    def settled(self, expected: dict, baseline: dict) -> bool:
+        """Every service request answered and every node's rejections counted."""
+        return all(f.done() for _, f in self.futures) and all(
+            self.rejected.get(node, 0) - baseline.get(node, 0) >= k
+            for node, k in expected.items())
 
     def close(self):
         self.node.destroy_node()
@@ -389,17 +421,28 @@ def launch(args, folder: Path, env) -> subprocess.Popen:
            # machine) is waited for instead of timed out
            '--set', 'sumo_bridge.lockstep_timeout_s=60.0',
            '--set', 'predictor.step_timeout_s=60.0',
-           # slow enough that each step's share of the garbage goes out during the step
+           # this process holds the bridge until each step's garbage went out
+           '--set', 'sumo_bridge.lockstep_hold=true',
            '--set', f'sumo_bridge.lockstep_min_step_s={args.min_step_s}']
-    for c in range(1, 7):  # the Flatbush cameras' controllers wait for their peers likewise
-        cmd += ['--set', f'controller_{c}.peer_timeout_s=30.0']
+    # the controllers wait for their peers likewise
+    cmd += ['--set', 'controller_*.peer_timeout_s=30.0']
     log = open(folder.with_suffix('.log'), 'w')
     return subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT,
                             start_new_session=True)
 
 
-def run_graph(args, net, folder: Path, total: int):
-    """One graph run, with ``total`` garbage messages; :return: (exit code, trace, report)."""
+def expected_rejections(sent_by_kind: dict, cams) -> dict:
+    """node -> the garbage deliveries it must count."""
+    expected = {}
+    for kind, k in sent_by_kind.items():
+        for node in receivers(kind, cams):
+            expected[node] = expected.get(node, 0) + k
+    return expected
+
+
+def run_graph(args, net, folder: Path, total: int, baseline=None):
+    """One graph run, with ``total`` garbage messages (``baseline``: the clean run's
+    rejection counters); :return: (exit code, trace, report)."""
     import numpy as np
     env = dict(os.environ, ROS_DOMAIN_ID=str(pick_domain()),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1')
@@ -410,7 +453,18 @@ def run_graph(args, net, folder: Path, total: int):
                 garbage_steps=args.garbage_steps, rate_hz=args.rate)
     proc = launch(args, folder, env)
     t0 = time.monotonic()
-    sent = fz.run(total, args.seed) if total else 0
+    sent = 0
+    if total:
+        sent = fz.run(total, args.seed, alive=lambda: proc.poll() is None and
+                      time.monotonic() - t0 < args.timeout_s)
+        # the run's last step, but no exit before the garbage is answered and counted
+        fz.hold_before(args.steps)
+        expected = expected_rejections(fz.sent, [c.camera_id for c in net.cameras])
+        end = time.monotonic() + args.settle_s
+        while proc.poll() is None and time.monotonic() < end and \
+                not fz.settled(expected, baseline or {}):
+            fz.spin(0.2)
+    fz.release()
     while proc.poll() is None and time.monotonic() - t0 < args.timeout_s:
         fz.spin(0.2)
     if proc.poll() is None:
@@ -440,26 +494,23 @@ def main(argv=None) -> int:
     ap.add_argument('--seed', type=int, default=3)
     ap.add_argument('--warmup-steps', type=int, default=4)
     ap.add_argument('--rate', type=float, default=400.0, help='garbage messages per second, max')
-    ap.add_argument('--min-step-s', type=float, default=None,
-                    help="the bridge's lockstep_min_step_s in both runs (default: what a "
-                         "step's share of the garbage needs at --rate)")
+    ap.add_argument('--min-step-s', type=float, default=0.0,
+                    help="the bridge's lockstep_min_step_s in both runs (the hold already "
+                         "waits for each step's garbage)")
+    ap.add_argument('--settle-s', type=float, default=120.0,
+                    help='before the end, wall seconds to wait for the answers and counters')
     ap.add_argument('--timeout-s', type=float, default=900.0)
     ap.add_argument('--out', default='', help='folder for the runs (default: a temp folder)')
     args = ap.parse_args(argv)
     args.garbage_steps = max(1, int(args.steps * args.garbage_share))
-    if args.min_step_s is None:  # the time one step's quota takes at --rate, with a margin
-        args.min_step_s = round(2.0 * math.ceil(args.messages / args.garbage_steps) /
-                                (args.rate or 100.0), 3)
     from ttcx_sim_bridge.network import load_network
     net = load_network('flatbush')
     cams = [c.camera_id for c in net.cameras]
     out = Path(args.out or tempfile.mkdtemp(prefix='ttcx-fuzz-'))
     rc0, clean, rep0 = run_graph(args, net, out / 'clean', 0)
-    rc1, fuzzed, rep1 = run_graph(args, net, out / 'fuzzed', args.messages)
-    expected = {}
-    for kind, k in rep1['sent_by_kind'].items():
-        for node in receivers(kind, cams):
-            expected[node] = expected.get(node, 0) + k
+    rc1, fuzzed, rep1 = run_graph(args, net, out / 'fuzzed', args.messages,
+                                  rep0['rejected_total'])
+    expected = expected_rejections(rep1['sent_by_kind'], cams)
     counted = {node: rep1['rejected_total'].get(node, 0) - rep0['rejected_total'].get(node, 0)
                for node in expected}
     from ttcx_sim_bridge.monitor import trace_differences

@@ -41,6 +41,7 @@ Graph file::
 """
 
 import argparse
+import fnmatch
 from dataclasses import dataclass, field
 import os
 from pathlib import Path
@@ -271,15 +272,22 @@ def load_graph(path: Path, args, run_dir: Optional[Path] = None) -> List[NodeSpe
             raise GraphError(f'--params-file {item!r}: expected NODE=PATH')
         known(node, '--params-file').params_files.append(resolve_params_file(file, Path.cwd()))
     for item in args.set or []:
-        m = re.fullmatch(r'([A-Za-z][A-Za-z0-9_]*)\.([A-Za-z_][\w.]*)=(.*)', item)
+        m = re.fullmatch(r'([A-Za-z*][A-Za-z0-9_*]*)\.([A-Za-z_][\w.]*)=(.*)', item)
         if not m:
             raise GraphError(f'--set {item!r}: expected NODE.PARAM=VALUE')
-        spec = known(m.group(1), '--set')
-        value = yaml.safe_load(m.group(3)) if m.group(3) else ''
-        old = spec.parameters.get(m.group(2))
-        if isinstance(old, str) and not isinstance(value, str):
-            value = m.group(3)  # keep the graph's type: camera_id "1" stays a string
-        spec.parameters[m.group(2)] = value
+        if '*' in m.group(1):  # a pattern: every node it matches (controller_*), at least one
+            hit = [sp for sp in specs if fnmatch.fnmatchcase(sp.name, m.group(1))]
+            if not hit:
+                raise GraphError(f'--set: no node matches {m.group(1)!r} (nodes: '
+                                 f'{", ".join(names)})')
+        else:
+            hit = [known(m.group(1), '--set')]
+        for spec in hit:
+            value = yaml.safe_load(m.group(3)) if m.group(3) else ''
+            old = spec.parameters.get(m.group(2))
+            if isinstance(old, str) and not isinstance(value, str):
+                value = m.group(3)  # keep the graph's type: camera_id "1" stays a string
+            spec.parameters[m.group(2)] = value
     if args.only:
         keep = [known(n.strip(), '--only') for n in args.only.split(',') if n.strip()]
         specs = [s for s in specs if s in keep]
@@ -505,7 +513,8 @@ def parse_args(argv=None):
     ap.add_argument('--params-file', action='append', metavar='NODE=PATH',
                     help='extra parameters file for one node (repeatable)')
     ap.add_argument('--set', action='append', metavar='NODE.PARAM=VALUE',
-                    help='set one parameter of one node (repeatable)')
+                    help='set one parameter of one node, or of every node a pattern matches '
+                         '(controller_*.peer_timeout_s=30; repeatable)')
     ap.add_argument('--only', metavar='NAME,...', help='start only these nodes')
     ap.add_argument('--domain-id', type=int, help='ROS_DOMAIN_ID (default: ROS_DOMAIN_ID or a '
                                                   'free one)')

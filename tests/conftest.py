@@ -15,6 +15,15 @@ sys.path.insert(0, str(ROOT / 'tests'))
 
 from ttcx_launch import pick_domain  # noqa: E402
 
+# Launcher options for a lockstep graph test whose result must not depend on how fast the
+# machine is: every wall-clock wait of the run (the bridge for the decisions, the controllers for
+# their peers' actions, the predictor for the cameras' observations) becomes two minutes, so a
+# slow or busy machine delays the run instead of changing it (a timeout there is then a real
+# fault: a node that never answered).
+PATIENT = ['--set', 'sumo_bridge.lockstep_timeout_s=120.0',
+           '--set', 'controller_*.peer_timeout_s=120.0',
+           '--set', 'predictor.step_timeout_s=120.0']
+
 
 @pytest.fixture
 def ros_env():

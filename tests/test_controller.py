@@ -15,7 +15,7 @@ from ttcx_msgs.msg import CameraAction, LinkState
 from ttcx_sim_bridge import ros_io
 from ttcx_sim_bridge.monitor import trace_differences
 
-from conftest import ROOT
+from conftest import PATIENT, ROOT
 
 LAUNCH = [sys.executable, str(ROOT / 'scripts/ttcx_launch.py'), str(ROOT / 'graphs/flatbush.yaml')]
 
@@ -36,8 +36,8 @@ def test_in_process_and_graph_runs_of_one_seed_are_the_same(spawn, ros_env, tmp_
         inc = tmp_path / 'incidents.yaml'
         inc.write_text('incidents:\n  - {link: "2-1", lanes: [], start_min: 428, '
                        'duration_min: 30}\n')
-    proc, out = spawn(LAUNCH + graph_args(spec, str(inc)) + ['--arg', 'trip_start_min=426.0',
-                                                            '--log-dir', str(tmp_path / 'g')],
+    proc, out = spawn(LAUNCH + PATIENT + graph_args(spec, str(inc)) +
+                      ['--arg', 'trip_start_min=426.0', '--log-dir', str(tmp_path / 'g')],
                       ros_env)
     assert proc.wait(timeout=180) == 0, out.text()
     text = out.text()

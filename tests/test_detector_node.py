@@ -88,7 +88,7 @@ def test_the_twin_renders_camera_1_and_its_detector_replaces_the_ideal_one(spawn
     """Lockstep graph: the bridge publishes camera 1's rendered frames (not its ideal
     observation); detector_1 counts them and its observations feed the predictor each step."""
     from ttcx_msgs.msg import LinkState
-    from conftest import ROOT
+    from conftest import PATIENT, ROOT
     import sys
     rclpy.init()
     node = rclpy.create_node('ttcx_test_vision')
@@ -101,7 +101,7 @@ def test_the_twin_renders_camera_1_and_its_detector_replaces_the_ideal_one(spawn
                              ros_io.QOS_STEP)
     try:
         proc, out = spawn([sys.executable, str(ROOT / 'scripts/ttcx_launch.py'),
-                           str(ROOT / 'tests/graphs/vision.yaml'), '--set',
+                           str(ROOT / 'tests/graphs/vision.yaml'), *PATIENT, '--set',
                            'sumo_bridge.min_truth_subscribers=2', '--log-dir', str(tmp_path)],
                           same_domain)
         end = time.monotonic() + 150

@@ -100,6 +100,21 @@ def test_dry_run_prints_commands_with_isolated_parameters(spawn, ros_env, tmp_pa
     assert "camera_id: '1'" in params  # stays a string even though 1 parses as an integer
 
 
+def test_a_set_pattern_sets_the_parameter_of_every_matching_node_and_of_no_other(
+        spawn, ros_env, tmp_path):
+    flatbush = str(ROOT / 'graphs/flatbush.yaml')
+    proc, out = spawn(LAUNCH + [flatbush, '--dry-run', '--log-dir', str(tmp_path),
+                                '--set', 'controller_*.peer_timeout_s=30.0'], ros_env)
+    assert proc.wait(timeout=30) == 0, out.text()
+    for c in '123456':
+        assert 'peer_timeout_s: 30.0' in (tmp_path / f'params/controller_{c}.yaml').read_text()
+    assert 'peer_timeout_s' not in (tmp_path / 'params/predictor.yaml').read_text()
+    proc, out = spawn(LAUNCH + [flatbush, '--dry-run', '--log-dir', str(tmp_path / 'b'),
+                                '--set', 'camera_*.x=1'], ros_env)
+    assert proc.wait(timeout=30) == 2
+    assert "no node matches 'camera_*'" in out.text()
+
+
 def test_vision_arg_starts_a_detector_per_listed_camera_and_renders_them(spawn, ros_env,
                                                                          tmp_path):
     flatbush = str(ROOT / 'graphs/flatbush.yaml')

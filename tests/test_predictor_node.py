@@ -6,7 +6,7 @@ import sys
 import pytest
 import torch
 
-from conftest import ROOT
+from conftest import PATIENT, ROOT
 
 LAUNCH = [sys.executable, str(ROOT / 'scripts/ttcx_launch.py'), str(ROOT / 'graphs/flatbush.yaml')]
 
@@ -41,7 +41,7 @@ def test_a_checkpoint_for_another_network_is_refused_at_start(spawn, ros_env, ch
 
 
 def test_the_graph_runs_with_a_matching_checkpoint(spawn, ros_env, checkpoint, tmp_path):
-    proc, out = spawn(LAUNCH + ['--set', f'predictor.model_path={checkpoint / "ok.pt"}',
+    proc, out = spawn(LAUNCH + PATIENT + ['--set', f'predictor.model_path={checkpoint / "ok.pt"}',
                                 '--arg', 'begin_min=420.0', '--arg', 'end_min=440.0',
                                 '--log-dir', str(tmp_path)], ros_env)
     assert proc.wait(timeout=120) == 0, out.text()

@@ -16,7 +16,7 @@ import pytest
 import rclpy
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-from conftest import LineWaiter, ROOT
+from conftest import LineWaiter, PATIENT, ROOT
 from ttcx_launch import pick_domain
 
 LAUNCH = [sys.executable, str(ROOT / 'scripts/ttcx_launch.py'), str(ROOT / 'graphs/flatbush.yaml')]
@@ -104,7 +104,7 @@ def recorded(tmp_path_factory):
         procs.append(rec)
         rec_out.wait_for('recording 9 topic(s)', timeout=30)
         t0 = time.monotonic()
-        graph, graph_out = start(LAUNCH + ['--arg', f'begin_min={BEGIN}', '--arg',
+        graph, graph_out = start(LAUNCH + PATIENT + ['--arg', f'begin_min={BEGIN}', '--arg',
                                            f'end_min={END}', '--log-dir', str(tmp / 'run'),
                                            # the monitor, the recorder and the listener
                                            '--set', 'sumo_bridge.min_truth_subscribers=3'], env)

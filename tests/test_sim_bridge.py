@@ -18,7 +18,7 @@ from rosgraph_msgs.msg import Clock
 from ttcx_msgs.msg import CameraObservation, CameraState, Incident, LinkState
 from ttcx_msgs.srv import InjectIncident, SetTilt
 
-from conftest import ROOT
+from conftest import PATIENT, ROOT
 
 LAUNCH = [sys.executable, str(ROOT / 'scripts/ttcx_launch.py'), str(ROOT / 'graphs/flatbush.yaml')]
 QOS = QoSProfile(depth=500, reliability=ReliabilityPolicy.RELIABLE,
@@ -64,11 +64,11 @@ def lockstep_run(spawn, env, tmp_path, seed, tag):
     os.environ['ROS_DOMAIN_ID'] = env['ROS_DOMAIN_ID']
     rec = Recorder()
     try:
-        proc, out = spawn(LAUNCH + ['--arg', f'seed={seed}', '--arg', 'policy=round_robin',
-                                    '--arg', 'begin_min=420.0',
-                                    '--arg', 'end_min=432.0', '--log-dir', str(tmp_path / tag),
-                                    # the monitor and this recorder
-                                    '--set', 'sumo_bridge.min_truth_subscribers=2'], env)
+        proc, out = spawn(LAUNCH + PATIENT + [
+            '--arg', f'seed={seed}', '--arg', 'policy=round_robin', '--arg', 'begin_min=420.0',
+            '--arg', 'end_min=432.0', '--log-dir', str(tmp_path / tag),
+            # the monitor and this recorder
+            '--set', 'sumo_bridge.min_truth_subscribers=2'], env)
         rec.spin_while(proc, 120)
         assert proc.wait(timeout=30) == 0, out.text()
         text = out.text()

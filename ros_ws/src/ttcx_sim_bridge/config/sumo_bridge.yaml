@@ -11,6 +11,7 @@ sumo_bridge:
     real_time_factor: 60.0    # free_run: simulated seconds per wall second (0 = flat out)
     lockstep_timeout_s: 5.0   # lockstep: wall seconds to wait for each step's decisions
     lockstep_min_step_s: 0.0  # lockstep: at least this many wall seconds per step (watching, fuzzing)
+    lockstep_hold: false      # lockstep: obey /ttcx/lockstep_hold (test harnesses: drill, fuzzer)
     startup_timeout_s: 60.0   # lockstep: wall seconds to wait for the graph at start
     controllers: [""]         # cameras lockstep waits for; [""] = every camera
     wait_for_predictor: true  # lockstep: wait for the predictor (its fused-state publisher)

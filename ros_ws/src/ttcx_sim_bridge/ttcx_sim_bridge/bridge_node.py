@@ -11,7 +11,10 @@ Modes:
 - ``lockstep`` (experiments): after publishing step t it waits until every controller has sent
   its SetTilt for step t + 1 (or ``lockstep_timeout_s`` passed: the camera keeps its orientation
   and the bridge logs it), so a run is reproducible from its seed. Before step 0 it waits until
-  the predictor and the controllers are connected.
+  the predictor and the controllers are connected. With ``lockstep_hold`` it also takes no step
+  that a hold on ``/ttcx/lockstep_hold`` (std_msgs/UInt64: publish the steps before this index)
+  forbids: test harnesses (fault drill, fuzzer) act on the run at given steps without racing it.
+  The loop itself is the pure state machine ``ttcx_sim_bridge.lockstep``.
 - ``free_run`` (demos): one step every ``step_s / real_time_factor`` wall seconds.
 
 The node only converts messages; the twin is ``ttcx_sim_bridge.sumo_sim`` and the cameras and
@@ -30,6 +33,7 @@ from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Image
+from std_msgs.msg import UInt64
 from ttcx_msgs.msg import (CameraObservation, CameraState, Incident, LinkState,
                            NetworkDescription)
 from ttcx_msgs.srv import GetNetwork, InjectIncident, SetTilt
@@ -39,6 +43,7 @@ from . import ros_io
 from .cameras import camera_list, Closure, closures_from_yaml, ClosureSchedule, SimCameras
 from .demand import DemandConfig
 from .health import NodeHealth
+from .lockstep import FINISH, Lockstep, LockstepConfig, STEP
 from .network import NetworkError
 from .network_msgs import network_to_msg
 from .sumo_import import load_scenario
@@ -79,6 +84,9 @@ class Bridge(Node):
                         'watching or for interleaving test input; the run itself is unchanged)'))
         p('startup_timeout_s', 60.0, ParameterDescriptor(
             description='lockstep: wall seconds to wait for predictor/controllers at start'))
+        p('lockstep_hold', False, ParameterDescriptor(
+            description='lockstep: obey holds on /ttcx/lockstep_hold (std_msgs/UInt64, publish '
+                        'only the steps before that index; test harnesses); false = ignore it'))
         p('controllers', [''], ParameterDescriptor(
             description='camera ids whose controllers lockstep waits for; [""] = every camera'))
         p('wait_for_predictor', True, ParameterDescriptor(
@@ -162,8 +170,8 @@ class Bridge(Node):
             CameraObservation, ros_io.topic_render_truth(c), ros_io.QOS_STEP)
             for c in self.render}
         self.health = NodeHealth(self, extra=lambda: {
-            'step': self.sim.step, 'loop_state': self.state, 'lockstep_timeouts': self.timeouts,
-            'rejected_tilts': self.rejected})
+            'step': self.sim.step, 'loop_state': self.loop.state,
+            'lockstep_timeouts': self.loop.timeouts, 'rejected_tilts': self.rejected})
         for name in ('set_tilt', 'inject_incident', 'get_network'):
             self.health.input(name)
         self.create_service(SetTilt, ros_io.SRV_SET_TILT, self.on_set_tilt)
@@ -171,15 +179,25 @@ class Bridge(Node):
         self.create_service(GetNetwork, ros_io.SRV_GET_NETWORK, self.on_get_network)
         self.desc.header.stamp = sim_time(self.sim.time_s)
         self.pub_net.publish(self.desc)
-        self.decided = set()  # cameras whose SetTilt for the next step arrived
         self.published_at = None  # wall time the last step's observations went out
         self.latency_ms = []  # observations of step t -> every SetTilt of step t + 1
         self.rejected = 0
         self.stale = 0  # lockstep: SetTilt for a step already taken, not applied
-        self.timeouts = 0
         self.wall_start = None
-        self.state = 'startup' if self.mode == 'lockstep' else 'run'
-        self.deadline = time.monotonic() + self.get_parameter('startup_timeout_s').value
+        try:
+            self.loop = Lockstep(LockstepConfig(
+                lockstep=self.mode == 'lockstep',
+                timeout_s=float(self.get_parameter('lockstep_timeout_s').value),
+                min_step_s=float(self.get_parameter('lockstep_min_step_s').value),
+                startup_timeout_s=float(self.get_parameter('startup_timeout_s').value),
+                hold=self.mode == 'lockstep' and self.get_parameter('lockstep_hold').value),
+                self.expected, time.monotonic())
+        except ValueError as e:
+            self._fatal(f'bad lockstep parameters: {e}', 2)
+        if self.loop.config.hold:
+            self.create_subscription(UInt64, ros_io.TOPIC_LOCKSTEP_HOLD,
+                                     lambda msg: self.loop.hold_before(msg.data),
+                                     ros_io.QOS_LATCHED)
         rtf = float(self.get_parameter('real_time_factor').value)
         period = 0.001 if self.mode == 'lockstep' or rtf <= 0 else step_s / rtf
         # the bridge drives /clock itself: its loop always runs on the wall clock
@@ -208,30 +226,16 @@ class Bridge(Node):
 
     # -- stepping ------------------------------------------------------------------------------
     def on_timer(self):
-        if self.state == 'startup':
-            if self._peers_ready() or time.monotonic() > self.deadline:
-                if not self._peers_ready():
-                    self.get_logger().warn('startup_timeout_s passed before every controller '
-                                           'connected; starting anyway')
-                self.state = 'run'
-            return
-        if self.state == 'final':
-            if set(self.expected) <= self.decided or time.monotonic() > self.deadline:
-                self._finish()
-            return
-        if self.state == 'wait':
-            missing = [c for c in self.expected if c not in self.decided]
-            if missing and time.monotonic() < self.deadline:
-                return
-            if not missing and time.monotonic() < self.not_before:
-                return
-            if missing:
-                self.timeouts += 1
-                self.get_logger().warn(f'step {self.sim.step}: no decision from cameras '
-                                       f'{missing} within lockstep_timeout_s; they keep their '
-                                       'orientation')
-            self.state = 'run'
-        self._do_step()
+        startup = self.loop.state == 'startup'
+        tick = self.loop.poll(time.monotonic(), self._peers_ready() if startup else True)
+        if tick.warning:
+            self.get_logger().warn(tick.warning)
+        if tick.action == STEP:
+            self._do_step()
+            if self.mode == 'free_run' and self.sim.finished:
+                self.on_timer()  # nobody to wait for: exit now
+        elif tick.action == FINISH:
+            self._finish()
 
     def _finish(self):
         # the last step must reach every reliable subscriber (recorders, the monitor) before
@@ -250,9 +254,8 @@ class Bridge(Node):
                 and truth >= self.get_parameter('min_truth_subscribers').value)
 
     def _do_step(self):
-        self.step_began = time.monotonic()
         if self.wall_start is None:
-            self.wall_start = self.step_began
+            self.wall_start = time.monotonic()
         now = self.sim.time_s
         started, lifted = self.closures.apply(self.sim)
         for c in lifted:
@@ -306,23 +309,13 @@ class Bridge(Node):
                 f'done: {self.sim.step} steps in {time.monotonic() - self.wall_start:.1f} s wall;'
                 f' arrived {self.sim.total_arrived}, teleports {self.sim.total_teleports}, '
                 f'diverted {self.sim.diverted}, unroutable {self.sim.unroutable}, '
-                f'lockstep timeouts {self.timeouts}, '
+                f'lockstep timeouts {self.loop.timeouts}, '
                 f'rejected tilts {self.rejected}, stale tilts {self.stale}'
                 + self._latency_text())
-            if self.mode == 'lockstep':
-                # the controllers decide on the last step's fused state: once they have (or
-                # lockstep_timeout_s passed), that state has reached the monitor too, so the
-                # graph, which stops when this node exits, loses no step
-                self.decided = set()
-                self.state = 'final'
-                self.deadline = time.monotonic() + self.get_parameter('lockstep_timeout_s').value
-                return
-            self._finish()
-        if self.mode == 'lockstep':
-            self.decided = set()
-            self.state = 'wait'
-            self.deadline = time.monotonic() + self.get_parameter('lockstep_timeout_s').value
-            self.not_before = self.step_began + self.get_parameter('lockstep_min_step_s').value
+        # lockstep, after the last step: the controllers decide on its fused state; once they
+        # have (or lockstep_timeout_s passed), that state has reached the monitor too, so the
+        # graph, which stops when this node exits, loses no step
+        self.loop.stepped(time.monotonic(), self.sim.finished)
 
     def _render(self, t: float):
         """After each SUMO step: the rendered cameras' frames of the second that just ended."""
@@ -429,8 +422,7 @@ class Bridge(Node):
                 res.result in (SetTilt.Response.RESULT_OK, SetTilt.Response.RESULT_TOO_SOON):
             # a well-formed decision, accepted or too soon: that controller has decided (a
             # malformed request in its name is not its decision)
-            self.decided.add(request.camera_id)
-            if self.published_at is not None and set(self.expected) <= self.decided:
+            if self.loop.decide(request.camera_id) and self.published_at is not None:
                 self.latency_ms.append(1000.0 * (time.monotonic() - self.published_at))
                 self.published_at = None
         return response

@@ -24,6 +24,9 @@ TOPIC_FORECAST = f'{NS}/forecast'  # ttcx_msgs/LinkForecast
 TOPIC_CAMERA_ACTIONS = f'{NS}/camera_actions'  # ttcx_msgs/CameraAction, every controller
 TOPIC_CAMERA_STATES = f'{NS}/camera_states'  # ttcx_msgs/CameraState, every camera
 TOPIC_ROUTE = f'{NS}/route'  # ttcx_msgs/RouteRecommendation
+# std_msgs/UInt64, latched: a test harness's hold on a lockstep bridge (publish the steps
+# before this index; bridge parameter lockstep_hold)
+TOPIC_LOCKSTEP_HOLD = f'{NS}/lockstep_hold'
 
 
 def topic_camera_image(camera_id: str) -> str:
