@@ -1,0 +1,1 @@
+"""TTC-X ONVIF adapter: real PTZ cameras behind the set-tilt service (core, client, node)."""
