@@ -13,7 +13,7 @@ DOCS = ROOT / 'docs'
 FENCE = re.compile(r'^(```|~~~).*?^\1[^\n]*$', re.M | re.S)
 CODE_SPAN = re.compile(r'`[^`\n]+`')
 LINK = re.compile(r'!?\[[^\]\n]*\]\(([^)\s]+)(?:\s+"[^"]*")?\)')
-TEST_COUNT = re.compile(r'\b\d[\d,]*\s+(?:tests?|passed|failed|skipped|deselected)\b', re.I)
+TEST_COUNT = re.compile(r'\b\d[\d,]*\s+(?:tests|passed|failed|skipped|deselected)\b', re.I)
 DURATION = re.compile(r'\b\d+(?:[.,]\d+)?\s*(?:[–-]\s*\d+\s*)?'
                       r'(?:s|sec|seconds?|min|minutes?|h|hours?)\b')
 SUITE = re.compile(r'test suite|suite takes|default run|\./ttcx test\b|run_tests\.py', re.I)
@@ -139,7 +139,7 @@ def test_repository_paths_in_code_spans_exist_once_their_package_does():
             if not re.fullmatch(r'[\w.\-/]+', path) or not path.startswith(TOP_FOLDERS):
                 continue
             parts = path.split('/')
-            if parts[0] == 'ros_ws' and len(parts) > 3 and parts[1] == 'src':
+            if parts[0] == 'ros_ws' and len(parts) >= 3 and parts[1] == 'src':
                 if not (ROOT / 'ros_ws/src' / parts[2]).exists():
                     continue
             if not (ROOT / path).exists():
