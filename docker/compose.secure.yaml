@@ -6,7 +6,7 @@
 #   docker run --rm -v "$PWD/keystore:/keystore" ttcx-ros docker/sros2_keystore.sh /keystore
 #   docker compose -f docker/compose.yaml -f docker/compose.secure.yaml up
 #
-# Not checked here: no Docker engine, no apt ROS on these machines (README, "Security").
+# Not checked here: no Docker engine, no apt ROS on these machines (docs/operations.md, "Security").
 x-secure: &secure
   image: ttcx-ros
   build:

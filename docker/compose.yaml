@@ -13,7 +13,7 @@
 # (Fast DDS would otherwise try shared memory between containers that do not share /dev/shm).
 #
 # Not checked here: these machines have no Docker engine, so this file has never been run
-# (README, "Docker").
+# (docs/operations.md, "Docker").
 
 x-ttcx: &ttcx
   image: ttcx

@@ -8,7 +8,7 @@
 #
 # The enclaves get sros2's default permissions (every topic and service of the domain). For
 # least privilege, write a policy (sros2 policy XML: the topics each node publishes and
-# subscribes, see README "The graph") and use `ros2 security create_permission` per enclave.
+# subscribes, see docs/architecture.md, "The graph") and use `ros2 security create_permission` per enclave.
 set -euo pipefail
 KS=${1:?usage: sros2_keystore.sh KEYSTORE [GRAPH] [launcher options]}
 GRAPH=${2:-graphs/flatbush.yaml}

@@ -14,7 +14,7 @@ case ":${AMENT_PREFIX_PATH:-}:" in *":$_ttcx_venv:"*) ;; *)
   export AMENT_PREFIX_PATH="$_ttcx_venv${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}" ;; esac
 case ":${CMAKE_PREFIX_PATH:-}:" in *":$_ttcx_venv:"*) ;; *)
   export CMAKE_PREFIX_PATH="$_ttcx_venv${CMAKE_PREFIX_PATH:+:$CMAKE_PREFIX_PATH}" ;; esac
-# DDS discovery stays on this host unless the caller opens it (see README, "Several hosts")
+# DDS discovery stays on this host unless the caller opens it (see docs/operations.md, "Several hosts")
 export ROS_AUTOMATIC_DISCOVERY_RANGE=${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}
 if [ -f "$_ttcx_root/ros_ws/install/setup.bash" ]; then
   # shellcheck disable=SC1091
