@@ -116,12 +116,11 @@ class Detector(Node):
             self.source = VideoSource(uri)
             self.is_file = os.path.isfile(uri)
             self.create_timer(1.0 / self.get_parameter('fps').value, self.on_tick)
-        else:
-            reliable = self.get_parameter('image_reliable').value or \
-                self.get_parameter('presets_from_twin').value
-            self.create_subscription(Image, self.get_parameter('image_topic').value,
-                                     self.on_image, ros_io.QOS_FRAMES if reliable
-                                     else qos_profile_sensor_data)
+        elif not self.get_parameter('presets_from_twin').value:
+            self._subscribe_images()
+        # else: once the twin's presets are known (on_network), so that the bridge, which
+        # waits for a matched reader of every rendered camera before step 0, never sends
+        # frames that this node would drop (and then miss a step's observation)
         # the shared node status (respawns, rejected input: the frame checker's counter) and
         # the detector's own status in one /diagnostics array, on the wall clock
         self.health = NodeHealth(self, period_s=None)
@@ -173,6 +172,15 @@ class Detector(Node):
                               for k in range(cam.num_orientations)})
         self.get_logger().info(f"camera {self.camera_id}: counting the twin's rendered frames "
                                f'({cam.num_orientations} presets, {w}x{h})')
+        if not self.get_parameter('source').value:
+            self._subscribe_images()
+
+    def _subscribe_images(self):
+        reliable = self.get_parameter('image_reliable').value or \
+            self.get_parameter('presets_from_twin').value
+        self.create_subscription(Image, self.get_parameter('image_topic').value,
+                                 self.on_image, ros_io.QOS_FRAMES if reliable
+                                 else qos_profile_sensor_data)
 
     def on_tick(self):
         if self.ended:

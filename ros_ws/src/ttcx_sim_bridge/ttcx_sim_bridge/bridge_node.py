@@ -250,7 +250,11 @@ class Bridge(Node):
         pred = self.count_publishers(ros_io.TOPIC_FUSED_STATE) if \
             self.get_parameter('wait_for_predictor').value else 1
         truth = self.count_subscribers(ros_io.TOPIC_GROUND_TRUTH)
-        return (ctrl >= len(self.expected) and pred >= 1
+        # a rendered camera without its ideal observation: its detector must be reading the
+        # frames (a matched reader: the frames are volatile) or step 0 would be lost to it
+        frames = self.get_parameter('ideal_for_rendered').value or \
+            all(pub.get_subscription_count() >= 1 for pub in self.pub_img.values())
+        return (ctrl >= len(self.expected) and pred >= 1 and frames
                 and truth >= self.get_parameter('min_truth_subscribers').value)
 
     def _do_step(self):
