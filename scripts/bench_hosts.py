@@ -30,11 +30,10 @@ import tempfile
 import time
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT / 'scripts'))
 sys.path.insert(0, str(ROOT / 'tests'))
 
 from helpers import netns  # noqa: E402
-from ttcx_launch import pick_domain  # noqa: E402
+from ttcx_bringup.launcher import pick_domain  # noqa: E402
 
 DONE = re.compile(r'done: (\d+) steps in ([\d.]+) s wall;.*lockstep timeouts (\d+).*'
                   r'observation-to-all-tilt latency p50 ([\d.]+) ms, p95 ([\d.]+) ms')
@@ -94,7 +93,7 @@ def main(argv=None) -> int:
         print(f'bench_hosts: two network namespaces cannot be made here: {why}', file=sys.stderr)
         return 2
     import numpy as np
-    from ttcx_sim_bridge.monitor import trace_differences
+    from ttcx_core.metrics import trace_differences
     results = {s: [] for s in SETUPS}
     bad = []
     t0 = time.monotonic()

@@ -12,10 +12,10 @@ import subprocess
 
 import numpy as np
 import pytest
-from ttcx_sim_bridge.monitor import trace_differences
+from ttcx_core.metrics import trace_differences
 
 from helpers import netns
-from ttcx_launch import pick_domain
+from ttcx_bringup.launcher import pick_domain
 
 WHY_NOT = netns.unavailable()
 pytestmark = pytest.mark.skipif(WHY_NOT is not None, reason=f'two network namespaces cannot be '
