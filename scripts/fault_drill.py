@@ -2,9 +2,9 @@
 """Fault drill: kill -9 the graph's nodes one at a time during a lockstep Flatbush run and
 measure how the graph recovers.
 
-It starts ``scripts/ttcx_launch.py graphs/flatbush.yaml --respawn`` in a subprocess (its own
-ROS_DOMAIN_ID), watches the run from an observer node in this process (ground truth, fused
-states, camera actions, routes, the ROS graph) and, once the run has reached a kill's step,
+It starts ``graphs/flatbush.yaml --respawn`` on a free ROS_DOMAIN_ID and watches the run from a
+watcher node in this process (both from the graph harness ``ttcx_bringup.harness``: ground truth,
+fused states, camera actions, routes, the ROS graph) and, once the run has reached a kill's step,
 SIGKILLs that node's process (its pid from the launcher's ``started NAME (pid N)`` line). The
 next kill waits until the previous node is back and ``--gap-steps`` more steps went by.
 
@@ -39,11 +39,8 @@ import argparse
 import json
 import os
 from pathlib import Path
-import re
 import signal
-import subprocess
 import sys
-import threading
 import time
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -74,136 +71,6 @@ def parse_args(argv=None):
     return ap.parse_args(argv)
 
 
-class Observer:
-    """An rclpy node that timestamps what the graph publishes (wall clock, time.monotonic)."""
-
-    def __init__(self):
-        import rclpy
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.node import Node
-        from std_msgs.msg import UInt64
-        from ttcx_msgs.msg import CameraAction, LinkForecast, LinkState, RouteRecommendation
-        from ttcx_core.ros import ros_io
-        rclpy.init()
-        self.rclpy = rclpy
-        self.node = Node('fault_drill')
-        self.lock = threading.Lock()
-        self.truth = {}  # step -> wall time first heard
-        self.fused = []  # (wall, step)
-        self.actions = []  # (wall, camera, step, orientation)
-        self.routes = []  # wall
-        self.forecasts = []  # (wall, step, warmup)
-        q = ros_io.QOS_STEP
-        self.node.create_subscription(LinkState, ros_io.TOPIC_GROUND_TRUTH, self._truth, q)
-        self.node.create_subscription(LinkState, ros_io.TOPIC_FUSED_STATE, self._fused, q)
-        self.node.create_subscription(CameraAction, ros_io.TOPIC_CAMERA_ACTIONS, self._action, q)
-        self.node.create_subscription(RouteRecommendation, ros_io.TOPIC_ROUTE, self._route, q)
-        self.node.create_subscription(LinkForecast, ros_io.TOPIC_FORECAST, self._forecast, q)
-        self.hold_pub = self.node.create_publisher(UInt64, ros_io.TOPIC_LOCKSTEP_HOLD,
-                                                   ros_io.QOS_LATCHED)
-        self.hold_msg = UInt64
-        self.held_before = None
-        self.executor = SingleThreadedExecutor()
-        self.executor.add_node(self.node)
-        self.running = True
-        self.thread = threading.Thread(target=self._spin, daemon=True)
-        self.thread.start()
-
-    def _spin(self):
-        from rclpy.executors import ExternalShutdownException
-        try:
-            while self.running and self.rclpy.ok():
-                self.executor.spin_once(timeout_sec=0.05)
-        except ExternalShutdownException:
-            pass
-
-    def _truth(self, msg):
-        with self.lock:
-            self.truth.setdefault(msg.step, time.monotonic())
-
-    def _fused(self, msg):
-        with self.lock:
-            self.fused.append((time.monotonic(), msg.step))
-
-    def _action(self, msg):
-        with self.lock:
-            self.actions.append((time.monotonic(), msg.camera_id, msg.step, msg.orientation))
-
-    def _forecast(self, msg):
-        with self.lock:
-            self.forecasts.append((time.monotonic(), msg.step, msg.warmup))
-
-    def _route(self, _msg):
-        with self.lock:
-            self.routes.append(time.monotonic())
-
-    def hold_before(self, step: int):
-        """Let the bridge publish the steps before index ``step`` (holds only open)."""
-        step = min(int(step), 2 ** 63 - 1)
-        if self.held_before is None or step > self.held_before:
-            self.held_before = step
-            self.hold_pub.publish(self.hold_msg(data=step))
-
-    def release(self):
-        self.hold_before(2 ** 63 - 1)
-
-    def step(self) -> int:
-        with self.lock:
-            return max(self.truth) if self.truth else -1
-
-    def in_graph(self, name: str) -> bool:
-        return name in self.node.get_node_names()
-
-    def close(self):
-        self.running = False
-        self.thread.join(timeout=2)
-        self.node.destroy_node()
-        self.rclpy.try_shutdown()
-
-
-class LauncherOutput:
-    """The launcher's stdout, kept with the wall time of each line (and copied to a file)."""
-
-    def __init__(self, popen, path: Path):
-        self.lines = []  # (wall, text)
-        self.lock = threading.Lock()
-        self.file = open(path, 'w')
-        self.thread = threading.Thread(target=self._read, args=(popen,), daemon=True)
-        self.thread.start()
-
-    def _read(self, popen):
-        for raw in iter(popen.stdout.readline, b''):
-            text = raw.decode(errors='replace').rstrip('\n')
-            with self.lock:
-                self.lines.append((time.monotonic(), text))
-            self.file.write(text + '\n')
-            self.file.flush()
-
-    def after(self, t0: float, pattern: str):
-        """The first (wall, match) of ``pattern`` (a regex) in a line seen after ``t0``."""
-        with self.lock:
-            lines = list(self.lines)
-        for t, text in lines:
-            if t >= t0:
-                m = re.search(pattern, text)
-                if m:
-                    return t, m
-        return None
-
-    def all(self, pattern: str):
-        with self.lock:
-            lines = list(self.lines)
-        return [(t, m) for t, text in lines for m in [re.search(pattern, text)] if m]
-
-
-def pid_of(out: LauncherOutput, name: str, after: float = 0.0):
-    hit = None
-    for t, m in out.all(rf'\[ttcx_launch\] started {name} \(pid (\d+)\)'):
-        if t >= after:
-            hit = (t, int(m.group(1)))
-    return hit
-
-
 def wait_until(cond, timeout: float, poll: float = 0.05):
     end = time.monotonic() + timeout
     while time.monotonic() < end:
@@ -214,7 +81,7 @@ def wait_until(cond, timeout: float, poll: float = 0.05):
     return None
 
 
-def first_output(obs: Observer, name: str, t0: float):
+def first_output(obs, name: str, t0: float):
     """Wall time of the node's first publication after ``t0`` (None: none yet or none to
     watch)."""
     with obs.lock:
@@ -232,11 +99,14 @@ def watches_output(name: str) -> bool:
     return name == 'predictor' or name.startswith('controller_')
 
 
-def kill_one(args, obs: Observer, out: LauncherOutput, popen, name: str, at_step: int) -> dict:
-    wait_until(lambda: obs.step() >= at_step or popen.poll() is not None, args.timeout)
-    hit = pid_of(out, name)
+def kill_one(args, obs, graph, name: str, at_step: int) -> dict:
+    """Kill ``name`` once step ``at_step`` was heard (``obs``: the harness's Watcher, ``graph``:
+    its GraphProcess) and measure its way back."""
+    out = graph.output
+    obs.wait_step(at_step, args.timeout, alive=graph.alive)
+    hit = graph.pid_of(name)
     row = {'node': name, 'kill_step': obs.step()}
-    if popen.poll() is not None:
+    if not graph.alive():
         row['error'] = f'the run ended before step {at_step}'
         return row
     if hit is None:
@@ -251,13 +121,13 @@ def kill_one(args, obs: Observer, out: LauncherOutput, popen, name: str, at_step
         return row
     # the run goes on while the node is away, but not past the earliest next kill
     obs.hold_before(row['kill_step'] + args.gap_steps + 1)
-    spawned = wait_until(lambda: pid_of(out, name, after=t0), args.back_timeout)
+    spawned = wait_until(lambda: graph.pid_of(name, after=t0), args.back_timeout)
     if spawned is None:
         row['error'] = 'not respawned'
         return row
     t_spawn, new_pid = spawned
     row['respawned_s'] = round(t_spawn - t0, 2)
-    log = wait_until(lambda: out.after(t_spawn, rf'^\[{name}\] '), args.back_timeout)
+    log = wait_until(lambda: out.first(rf'^\[{name}\] ', after=t_spawn), args.back_timeout)
     row['first_log_s'] = round(log[0] - t0, 2) if log else None
     seen = wait_until(lambda: obs.in_graph(name) and time.monotonic(), args.back_timeout, 0.2)
     row['in_graph_s'] = round(seen - t0, 2) if seen else None
@@ -266,14 +136,14 @@ def kill_one(args, obs: Observer, out: LauncherOutput, popen, name: str, at_step
         row['first_output_s'] = round(pub - t0, 2) if pub else None
     row['back_step'] = obs.step()
     if name.startswith('controller_'):
-        res = wait_until(lambda: out.after(t_spawn, rf'^\[{name}\] .*resumed the policy from '
-                                                    r'\S+ at step (\d+)'), 5.0)
+        res = wait_until(lambda: out.first(rf'^\[{name}\] .*resumed the policy from '
+                                           r'\S+ at step (\d+)', after=t_spawn), 5.0)
         row['resumed_at_step'] = int(res[1].group(1)) if res else None
     row['_t_spawn'] = t_spawn
     return row
 
 
-def analyse(args, obs: Observer, out: LauncherOutput, rows: list, run_dir: Path, code: int):
+def analyse(args, obs, out, rows: list, run_dir: Path, code: int):
     import numpy as np
     with obs.lock:
         truth = dict(obs.truth)
@@ -414,43 +284,36 @@ def markdown(args, rows, summary, command: str) -> str:
 
 def main(argv=None) -> int:
     args = parse_args(argv)
-    from ttcx_bringup.launcher import pick_domain
+    from ttcx_bringup.harness import graph_env, start_graph, Watcher
     run_dir = (args.out or ROOT / 'runs' / time.strftime('fault-drill-%Y%m%d-%H%M%S')).resolve()
     run_dir.mkdir(parents=True, exist_ok=True)
-    domain = pick_domain()
-    os.environ['ROS_DOMAIN_ID'] = str(domain)
-    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    env = graph_env()
     nodes = [n.strip() for n in args.nodes.split(',') if n.strip()]
     if 'sumo_bridge' in nodes:
         nodes = [n for n in nodes if n != 'sumo_bridge'] + ['sumo_bridge']
-    cmd = [sys.executable, str(ROOT / 'scripts/ttcx_launch.py'),
-           str(ROOT / 'graphs/flatbush.yaml'), '--respawn', '--domain-id', str(domain),
-           '--log-dir', str(run_dir),
-           '--num-cameras', str(args.num_cameras), '--seed', str(args.seed),
-           '--arg', f'begin_min={args.begin_min}',
-           '--arg', f'end_min={args.begin_min + args.minutes}',
-           '--arg', f'model={args.model}', '--arg', f'policy={args.policy}',
-           # the bridge starts once the monitor and this drill's observer both hear the truth
-           '--set', 'sumo_bridge.min_truth_subscribers=2',
-           # the drill holds the bridge at its kill steps (see the module docstring)
-           '--set', 'sumo_bridge.lockstep_hold=true']
+    options = ['--respawn', '--num-cameras', str(args.num_cameras), '--seed', str(args.seed),
+               '--arg', f'begin_min={args.begin_min}',
+               '--arg', f'end_min={args.begin_min + args.minutes}',
+               '--arg', f'model={args.model}', '--arg', f'policy={args.policy}',
+               # the bridge starts once the monitor and this drill's watcher both hear the truth
+               '--set', 'sumo_bridge.min_truth_subscribers=2',
+               # the drill holds the bridge at its kill steps (see the module docstring)
+               '--set', 'sumo_bridge.lockstep_hold=true']
     if args.lockstep_timeout is not None:
-        cmd += ['--set', f'sumo_bridge.lockstep_timeout_s={float(args.lockstep_timeout)}']
-    print(f'[fault_drill] {" ".join(cmd)}', flush=True)
-    obs = Observer()
-    obs.hold_before(args.first_kill_step + 1)
-    popen = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                             stdin=subprocess.DEVNULL, start_new_session=True)
-    out = LauncherOutput(popen, run_dir / 'launcher.log')
+        options += ['--set', f'sumo_bridge.lockstep_timeout_s={float(args.lockstep_timeout)}']
+    print(f'[fault_drill] graphs/flatbush.yaml {" ".join(options)} (domain '
+          f'{env["ROS_DOMAIN_ID"]})', flush=True)
+    obs = Watcher(int(env['ROS_DOMAIN_ID']), 'fault_drill', hold=args.first_kill_step + 1)
+    graph = start_graph(ROOT / 'graphs/flatbush.yaml', options, run_dir, env)
     rows = []
     code = None
     try:
         target = args.first_kill_step
         for name in nodes:
-            if popen.poll() is not None:
+            if not graph.alive():
                 break
             print(f'[fault_drill] killing {name} at step >= {target}', flush=True)
-            row = kill_one(args, obs, out, popen, name, target)
+            row = kill_one(args, obs, graph, name, target)
             print(f'[fault_drill] {json.dumps({k: v for k, v in row.items() if k[0] != "_"})}',
                   flush=True)
             rows.append(row)
@@ -459,17 +322,11 @@ def main(argv=None) -> int:
             target = row.get('back_step', row['kill_step']) + args.gap_steps
             obs.hold_before(target + 1)
         obs.release()  # every kill done and its node back: the run goes to its end
-        try:
-            code = popen.wait(timeout=max(1.0, args.timeout))
-        except subprocess.TimeoutExpired:
-            os.killpg(popen.pid, signal.SIGINT)
-            code = popen.wait(timeout=60)
+        code = graph.wait(timeout=max(1.0, args.timeout))
     finally:
-        if popen.poll() is None:
-            os.killpg(popen.pid, signal.SIGINT)
-            popen.wait(timeout=60)
-        out.thread.join(timeout=5)
+        code = graph.stop() if code is None else code
         obs.close()
+    out = graph.output
     summary = analyse(args, obs, out, rows, run_dir, code)
     command = 'python scripts/fault_drill.py ' + ' '.join(argv if argv is not None
                                                          else sys.argv[1:])

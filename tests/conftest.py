@@ -5,14 +5,18 @@ import os
 from pathlib import Path
 import subprocess
 import sys
-import time
 
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / 'tests'))
 
+from ttcx_bringup.harness import ProcessOutput  # noqa: E402
 from ttcx_bringup.launcher import pick_domain  # noqa: E402
+
+# the script launcher as users run it, and the Flatbush graph through it
+LAUNCHER = [sys.executable, str(ROOT / 'scripts/ttcx_launch.py')]
+FLATBUSH = LAUNCHER + [str(ROOT / 'graphs/flatbush.yaml')]
 
 # Launcher options for a lockstep graph test whose result must not depend on how fast the
 # machine is: every wall-clock wait of the run (the bridge for the decisions, the controllers for
@@ -43,39 +47,9 @@ def same_domain(ros_env, monkeypatch):
     return ros_env
 
 
-class LineWaiter:
-    """Collects a child's output lines on a thread; ``wait_for`` blocks until a line matches."""
-
-    def __init__(self, popen: subprocess.Popen):
-        import threading
-        self.popen = popen
-        self.lines = []
-        self.cv = threading.Condition()
-        self.thread = threading.Thread(target=self._read, daemon=True)
-        self.thread.start()
-
-    def _read(self):
-        for raw in iter(self.popen.stdout.readline, ''):
-            with self.cv:
-                self.lines.append(raw.rstrip('\n'))
-                self.cv.notify_all()
-
-    def wait_for(self, text: str, timeout: float = 30.0, count: int = 1) -> str:
-        end = time.monotonic() + timeout
-        with self.cv:
-            while True:
-                hits = [ln for ln in self.lines if text in ln]
-                if len(hits) >= count:
-                    return hits[count - 1]
-                left = end - time.monotonic()
-                if left <= 0 or (self.popen.poll() is not None and not self.thread.is_alive()):
-                    raise AssertionError(f'no {count} line(s) with {text!r} within {timeout} s; '
-                                         'output:\n' + '\n'.join(self.lines[-60:]))
-                self.cv.wait(min(left, 0.2))
-
-    def text(self) -> str:
-        self.thread.join(timeout=5)
-        return '\n'.join(self.lines)
+# the graph harness's output reader (ttcx_bringup.harness): lines with their arrival times,
+# ``wait_for(text, timeout)`` and ``text()``
+LineWaiter = ProcessOutput
 
 
 @pytest.fixture

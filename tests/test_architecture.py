@@ -80,8 +80,8 @@ def allowed(pkg: str):
         return set()
     if pkg == CORE:
         return {'ttcx_msgs'}
-    if pkg == BRINGUP:
-        return {CORE}
+    if pkg == BRINGUP:  # the launcher, and the harness that watches a graph's topics
+        return {'ttcx_msgs', CORE}
     return {'ttcx_msgs', CORE} | {b for a, b in EXCEPTIONS if a == pkg}
 
 

@@ -5,7 +5,6 @@ the route planner re-plans a trip."""
 import json
 import os
 import signal
-import sys
 import time
 
 import numpy as np
@@ -15,9 +14,9 @@ from ttcx_core.metrics import trace_differences
 from ttcx_core.ros import ros_io
 from ttcx_msgs.msg import CameraAction, LinkState
 
-from conftest import PATIENT, ROOT
+from conftest import FLATBUSH, PATIENT
 
-LAUNCH = [sys.executable, str(ROOT / 'scripts/ttcx_launch.py'), str(ROOT / 'graphs/flatbush.yaml')]
+LAUNCH = FLATBUSH
 
 
 

@@ -4,11 +4,10 @@
 import os
 import re
 import signal
-import sys
 
-from conftest import ROOT
+from conftest import LAUNCHER, ROOT
 
-LAUNCH = [sys.executable, str(ROOT / 'scripts/ttcx_launch.py')]
+LAUNCH = LAUNCHER
 GRAPH = str(ROOT / 'tests/graphs/two_nodes.yaml')
 
 

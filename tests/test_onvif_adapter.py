@@ -197,7 +197,7 @@ def test_the_adapter_drives_onvif_cameras_through_set_tilt(spawn, cameras):
         d = graph.diagnostic('1')
         values = {kv.key: kv.value for kv in d.values}
         assert d.level == DiagnosticStatus.ERROR and 'no answer within 0.5 s' in d.message, \
-            (d, '\n'.join(out.lines[-15:]))
+            (d, out.tail(15))
         assert float(values['last_answer_age_s']) >= 1.0 and int(values['down_events']) == 1
         assert graph.diagnostic('5').level == DiagnosticStatus.OK
         assert graph.diagnostic('3').level == DiagnosticStatus.ERROR

@@ -1,14 +1,13 @@
 """The predictor node with an STGP checkpoint: it refuses a model trained for another network
 (naming the mismatch) and runs the graph with a matching one."""
 
-import sys
 
 import pytest
 import torch
 
-from conftest import PATIENT, ROOT
+from conftest import FLATBUSH, PATIENT
 
-LAUNCH = [sys.executable, str(ROOT / 'scripts/ttcx_launch.py'), str(ROOT / 'graphs/flatbush.yaml')]
+LAUNCH = FLATBUSH
 
 
 @pytest.fixture(scope='module')

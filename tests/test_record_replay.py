@@ -16,10 +16,10 @@ import pytest
 import rclpy
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-from conftest import LineWaiter, PATIENT, ROOT
+from conftest import FLATBUSH, LineWaiter, PATIENT, ROOT
 from ttcx_bringup.launcher import pick_domain
 
-LAUNCH = [sys.executable, str(ROOT / 'scripts/ttcx_launch.py'), str(ROOT / 'graphs/flatbush.yaml')]
+LAUNCH = FLATBUSH
 CLI = [sys.executable, '-m', 'ttcx_record.cli']
 BEGIN, END = 420.0, 430.0
 STEPS = int(END - BEGIN)

@@ -7,7 +7,6 @@ import re
 import os
 import shutil
 import signal
-import sys
 import time
 
 import pytest
@@ -17,9 +16,9 @@ from rosgraph_msgs.msg import Clock
 from ttcx_msgs.msg import CameraObservation, CameraState, Incident, LinkState
 from ttcx_msgs.srv import InjectIncident, SetTilt
 
-from conftest import PATIENT, ROOT
+from conftest import FLATBUSH, PATIENT, ROOT
 
-LAUNCH = [sys.executable, str(ROOT / 'scripts/ttcx_launch.py'), str(ROOT / 'graphs/flatbush.yaml')]
+LAUNCH = FLATBUSH
 QOS = QoSProfile(depth=500, reliability=ReliabilityPolicy.RELIABLE,
                  durability=DurabilityPolicy.TRANSIENT_LOCAL)
 PREFIX = os.environ.get('AMENT_PREFIX_PATH', '').split(':')

@@ -17,6 +17,11 @@
   <exec_depend>ttcx_record</exec_depend>
   <exec_depend>ttcx_onvif</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
+  <!-- the graph harness (ttcx_bringup.harness): its watcher node -->
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>ttcx_msgs</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 
