@@ -45,6 +45,7 @@ import time
 
 ROOT = Path(__file__).resolve().parents[1]
 
+VISION = 1  # CameraObservation.SOURCE_VISION
 DEFAULT_NODES = 'predictor,controller_3,route_planner,monitor'
 
 
@@ -61,6 +62,9 @@ def parse_args(argv=None):
     ap.add_argument('--policy', default='picol')
     ap.add_argument('--model', default='', help='predictor model ("" = persistence)')
     ap.add_argument('--num-cameras', type=int, default=6)
+    ap.add_argument('--vision', default='',
+                    help='cameras seen through video by a detector node (graph arg vision, e.g. '
+                         '"1"); their detectors can then be killed (--nodes detector_1)')
     ap.add_argument('--lockstep-timeout', type=float, default=None,
                     help="bridge lockstep_timeout_s (default: the graph's, 5 s)")
     ap.add_argument('--seed', type=int, default=0)
@@ -90,13 +94,16 @@ def first_output(obs, name: str, t0: float):
         elif name.startswith('controller_'):
             cam = name[len('controller_'):]
             ts = [t for t, c, _, _ in obs.actions if c == cam and t > t0]
+        elif name.startswith('detector_'):  # its camera's first observation counted in frames
+            cam = name[len('detector_'):]
+            ts = [t for t, c, _, src in obs.observations if c == cam and t > t0 and src == VISION]
         else:
             return None
     return min(ts) if ts else None
 
 
 def watches_output(name: str) -> bool:
-    return name == 'predictor' or name.startswith('controller_')
+    return name == 'predictor' or name.startswith(('controller_', 'detector_'))
 
 
 def kill_one(args, obs, graph, name: str, at_step: int) -> dict:
@@ -295,6 +302,7 @@ def main(argv=None) -> int:
                '--arg', f'begin_min={args.begin_min}',
                '--arg', f'end_min={args.begin_min + args.minutes}',
                '--arg', f'model={args.model}', '--arg', f'policy={args.policy}',
+               '--arg', f'vision={args.vision}',
                # the bridge starts once the monitor and this drill's watcher both hear the truth
                '--set', 'sumo_bridge.min_truth_subscribers=2',
                # the drill holds the bridge at its kill steps (see the module docstring)

@@ -7,8 +7,8 @@
   ``ROS_DOMAIN_ID`` (localhost discovery) in its own process group: :class:`GraphProcess`.
 - :class:`Watcher` is an rclpy node of this process on that domain, spinning on its own thread
   (its own rclpy context, so one process can watch several graphs one after the other). It
-  records what the graph publishes (ground truth steps, fused states, camera actions,
-  forecasts, routes, each node's ``rejected_total`` on /diagnostics) and *holds* a bridge
+  records what the graph publishes (ground truth steps, observations, fused states, camera
+  actions, forecasts, routes, each node's ``rejected_total`` on /diagnostics) and *holds* a bridge
   started with ``lockstep_hold``: :meth:`Watcher.hold_before` lets it publish only the steps
   before an index, so a harness acts at a given step without racing the run.
 
@@ -192,7 +192,8 @@ class Watcher:
         from std_msgs.msg import UInt64
         from ttcx_core import names, validate
         from ttcx_core.ros import ros_io
-        from ttcx_msgs.msg import CameraAction, LinkForecast, LinkState, RouteRecommendation
+        from ttcx_msgs.msg import (CameraAction, CameraObservation, LinkForecast, LinkState,
+                                   RouteRecommendation)
         self.rclpy, self._validate, self._hold_msg = rclpy, validate, UInt64
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=int(domain))
@@ -204,6 +205,7 @@ class Watcher:
         self.actions: List[tuple] = []  # (wall, camera, step, orientation)
         self.forecasts: List[tuple] = []  # (wall, step, warmup)
         self.routes: List[float] = []  # wall
+        self.observations: List[tuple] = []  # (wall, camera, step, source)
         self.rejected: Dict[str, int] = {}  # node -> highest rejected_total heard
         q = ros_io.QOS_STEP
         sub = self.node.create_subscription
@@ -212,6 +214,7 @@ class Watcher:
         sub(CameraAction, names.TOPIC_CAMERA_ACTIONS, self._action, q)
         sub(RouteRecommendation, names.TOPIC_ROUTE, self._route, q)
         sub(LinkForecast, names.TOPIC_FORECAST, self._forecast, q)
+        sub(CameraObservation, names.TOPIC_OBSERVATIONS, self._observation, ros_io.QOS_STEP)
         sub(DiagnosticArray, '/diagnostics', self._diagnostics, 100)
         self.hold_pub = self.node.create_publisher(UInt64, names.TOPIC_LOCKSTEP_HOLD,
                                                    ros_io.QOS_LATCHED)
@@ -252,6 +255,10 @@ class Watcher:
     def _forecast(self, msg):
         with self.lock:
             self.forecasts.append((time.monotonic(), msg.step, msg.warmup))
+
+    def _observation(self, msg):
+        with self.lock:
+            self.observations.append((time.monotonic(), msg.camera_id, msg.step, msg.source))
 
     def _route(self, _msg):
         with self.lock:
