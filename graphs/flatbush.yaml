@@ -57,11 +57,13 @@ nodes:
   - name: monitor      # writes summary.json / summary.png into the run folder at the end
     package: ttcx_sim_bridge
     executable: monitor
+    params: [ttcx_sim_bridge/monitor.yaml]
     parameters: {output_dir: "${run_dir}", title: "TTC-X on ${scenario}, seed ${seed}",
                  use_sim_time: true}
   - name: route_planner # plan_route service; with origin/destination: the re-planned trip
     package: ttcx_controller
     executable: route_planner
+    params: [ttcx_controller/route_planner.yaml]
     parameters: {trip_origin: "${origin}", trip_destination: "${destination}",
                  trip_start_min: "${trip_start_min}", use_sim_time: true}
   - name: controller_${camera}

@@ -13,6 +13,8 @@ setup(
         ('share/' + package_name, ['package.xml']),
         # graphs/ is a link to the repository's graphs/ folder (the one source of the graphs)
         ('share/' + package_name + '/graphs', glob('graphs/*.yaml')),
+        # ros2 launch files of the graphs, generated from them (python -m ttcx_bringup.make_launch)
+        ('share/' + package_name + '/launch', glob('launch/*.launch.py')),
     ],
     install_requires=['setuptools'],
     zip_safe=True,

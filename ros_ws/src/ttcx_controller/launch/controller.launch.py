@@ -1,6 +1,9 @@
 """One controller node for a full ROS 2 install.
 
     ros2 launch ttcx_controller controller.launch.py camera_id:=1
+
+Its parameters are config/controller.yaml's (tests/test_launch_files.py checks them); the whole
+graph is ttcx_bringup's launch files, generated from graphs/*.yaml.
 """
 
 import os
@@ -8,8 +11,9 @@ import os
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument
-from launch.substitutions import LaunchConfiguration, PythonExpression
+from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node, SetParameter
+from launch_ros.parameter_descriptions import ParameterValue
 
 
 def generate_launch_description():
@@ -22,6 +26,7 @@ def generate_launch_description():
                               description='follow /clock from the simulator'),
         SetParameter('use_sim_time', LaunchConfiguration('use_sim_time')),
         Node(package='ttcx_controller', executable='controller_node',
-             name=PythonExpression(["'controller_' + '", camera_id, "'"]),
-             parameters=[params_file, {'camera_id': camera_id}]),
+             name=['controller_', camera_id], output='screen',
+             # a string: camera_id:=1 would otherwise reach the node as the integer 1
+             parameters=[params_file, {'camera_id': ParameterValue(camera_id, value_type=str)}]),
     ])

@@ -8,7 +8,11 @@
     presets_file: ""        # YAML presets (orientation -> view, link bands, calibration); "" =
                             #   frame checks and diagnostics only, no counting
     orientation: 0          # orientation counted until a CameraState says otherwise
+    origin_min: 0.0         # start of interval 0, minute of day (the bridge's begin_min)
     interval_s: 60.0        # one CameraObservation per interval of video time [s]
+    presets_from_twin: false  # count the twin's rendered frames (presets from /ttcx/network)
+    render_width: 320       # presets_from_twin: rendered frame size [px]
+    render_height: 180
     backend: mog2           # mog2 (no weights) | yolo (needs weights)
     weights: ""             # yolo: a local .onnx (OpenCV DNN) or .pt (ultralytics) file; never
                             #   downloaded

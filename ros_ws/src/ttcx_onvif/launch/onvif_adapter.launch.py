@@ -10,6 +10,7 @@ from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node, SetParameter
+from launch_ros.parameter_descriptions import ParameterValue
 
 
 def generate_launch_description():
@@ -26,7 +27,8 @@ def generate_launch_description():
                                           'wall clock regardless)'),
         SetParameter('use_sim_time', LaunchConfiguration('use_sim_time')),
         Node(package='ttcx_onvif', executable='onvif_adapter', name='onvif_adapter',
+             output='screen',
              parameters=[params_file,
-                         {'cameras_file': LaunchConfiguration('cameras_file'),
-                          'set_tilt_service': LaunchConfiguration('set_tilt_service')}]),
+                         {name: ParameterValue(LaunchConfiguration(name), value_type=str)
+                          for name in ('cameras_file', 'set_tilt_service')}]),
     ])

@@ -1,6 +1,9 @@
 sumo_bridge:
   ros__parameters:
-    scenario: flatbush        # shipped scenario name, or a path to a network YAML file
+    scenario: flatbush        # shipped scenario name, network YAML path, or a .sumocfg
+    cameras_file: ""          # YAML with a cameras: mapping (overrides the scenario's)
+    auto_cameras: 0           # .sumocfg without cameras_file: place this many automatically
+    camera_placement: degree  # auto_cameras: degree (highest-degree junctions) | busiest
     seed: 0                   # demand and SUMO seed
     step_s: 60.0              # control step [s]
     begin_min: 0.0            # start, minutes after midnight
