@@ -52,17 +52,21 @@ NODES = {
 }
 
 
-def _imports(tree: ast.Module) -> Dict[str, str]:
+def _imports(tree: ast.Module, path: Path) -> Dict[str, str]:
     """Local name -> what it refers to (``module`` or ``module.attr``), from the imports."""
+    here = path.relative_to(SRC).with_suffix('').parts[1:]  # pkg, ..., module
     out = {}
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
             for a in node.names:
                 out[a.asname or a.name.split('.')[0]] = a.name if a.asname else \
                     a.name.split('.')[0]
-        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ''
+            if node.level:  # from . import bag: relative to the module's package
+                base = '.'.join(here[:len(here) - node.level] + ((base,) if base else ()))
             for a in node.names:
-                out[a.asname or a.name] = f'{node.module}.{a.name}'
+                out[a.asname or a.name] = f'{base}.{a.name}'
     return out
 
 
@@ -80,7 +84,7 @@ def _resolve(ref: str):
     raise ImportError(ref)
 
 
-def _default(expr: ast.expr, tree: ast.Module, where: str):
+def _default(expr: ast.expr, tree: ast.Module, path: Path, where: str):
     try:
         return ast.literal_eval(expr)
     except ValueError:
@@ -91,7 +95,7 @@ def _default(expr: ast.expr, tree: ast.Module, where: str):
         chain.insert(0, node.attr)
         node = node.value
     if isinstance(node, ast.Name):
-        imported = _imports(tree)
+        imported = _imports(tree, path)
         if node.id in imported:
             return _resolve('.'.join([imported[node.id]] + chain))
         for stmt in tree.body:  # a module-level constant
@@ -122,7 +126,7 @@ def declared(path: Path) -> Dict[str, object]:
         assert len(node.args) >= 2 and isinstance(node.args[0], ast.Constant), \
             f'{where}: declare with a literal name and a default'
         assert node.args[0].value not in out, f'{where}: {node.args[0].value} declared twice'
-        out[node.args[0].value] = _default(node.args[1], tree, where)
+        out[node.args[0].value] = _default(node.args[1], tree, path, where)
     return out
 
 
