@@ -38,8 +38,10 @@ nodes:
     parameters: {scenario: "${scenario}", seed: "${seed}", begin_min: "${begin_min}",
                  end_min: "${end_min}", mode: "${mode}", min_truth_subscribers: 1,
                  incidents_file: "${incidents_file}", render_cameras: "${vision}",
-                 render_fps: "${render_fps}"}
-    required: true     # the day is over when the bridge exits: the graph shuts down
+                 render_fps: "${render_fps}", snapshot_dir: "${run_dir}/bridge_state"}
+    # the day is over when the bridge exits: the graph shuts down; with --respawn a killed
+    # bridge is respawned and resumes its newest snapshot (see docs/operations.md)
+    required: true
   - name: detector_${camera}
     per_camera: "${vision}"
     package: ttcx_detector

@@ -24,13 +24,13 @@ the steps the bridge made meanwhile and how long it stalled; the bridge's lockst
 decisions taken twice for one step; fused states published twice for one step. After the run:
 the steps, fused states and camera orientations that the monitor's ``trace.npz`` lacks.
 
-The bridge owns the simulation (libsumo runs inside its process) and is a required node: killing
-it (``--nodes ...,sumo_bridge``, always taken last) ends the run; the drill then reports what the
-monitor kept.
+The bridge owns the simulation (libsumo runs inside its process); killed (``--nodes
+...,sumo_bridge``) it is respawned and resumes its newest snapshot: the drill measures the time
+to its ``resumed from step S`` line and to the first new step, the steps re-simulated (S to the
+kill's step) and checks that the day still completes with every step in the monitor's trace.
 
 Writes ``drill.json`` and ``drill.md`` (one table row per kill) into ``--out``. Exit status 0
-when the run ended as expected (every step done, or the graph shut down after a bridge kill) and
-every killed node except the bridge came back; 1 otherwise.
+when every step was done and every killed node came back; 1 otherwise.
 
     ./ttcx run python scripts/fault_drill.py --minutes 60 --nodes predictor,controller_3,monitor
 """
@@ -54,7 +54,7 @@ def parse_args(argv=None):
     ap.add_argument('--begin-min', type=float, default=420.0, help='start, minutes after '
                                                                    'midnight (default 7:00)')
     ap.add_argument('--nodes', default=DEFAULT_NODES,
-                    help='nodes to kill, in order (sumo_bridge is always last: it ends the run)')
+                    help='nodes to kill, in order')
     ap.add_argument('--first-kill-step', type=int, default=8)
     ap.add_argument('--gap-steps', type=int, default=5,
                     help='steps after a node is back before the next kill')
@@ -63,6 +63,8 @@ def parse_args(argv=None):
     ap.add_argument('--num-cameras', type=int, default=6)
     ap.add_argument('--lockstep-timeout', type=float, default=None,
                     help="bridge lockstep_timeout_s (default: the graph's, 5 s)")
+    ap.add_argument('--snapshot-every', type=int, default=None,
+                    help="bridge snapshot_every (default: the bridge's, 10 steps)")
     ap.add_argument('--seed', type=int, default=0)
     ap.add_argument('--out', type=Path, help='run folder (default runs/fault-drill-<time>)')
     ap.add_argument('--timeout', type=float, default=900.0, help='wall seconds for the whole run')
@@ -90,13 +92,15 @@ def first_output(obs, name: str, t0: float):
         elif name.startswith('controller_'):
             cam = name[len('controller_'):]
             ts = [t for t, c, _, _ in obs.actions if c == cam and t > t0]
+        elif name == 'sumo_bridge':  # a step after the kill's: the resumed twin goes on
+            ts = [t for s, t in obs.truth.items() if t > t0]
         else:
             return None
     return min(ts) if ts else None
 
 
 def watches_output(name: str) -> bool:
-    return name == 'predictor' or name.startswith('controller_')
+    return name in ('predictor', 'sumo_bridge') or name.startswith('controller_')
 
 
 def kill_one(args, obs, graph, name: str, at_step: int) -> dict:
@@ -117,8 +121,6 @@ def kill_one(args, obs, graph, name: str, at_step: int) -> dict:
     os.kill(pid, signal.SIGKILL)
     row['pid'] = pid
     row['_t0'] = t0
-    if name == 'sumo_bridge':  # required: the launcher shuts the graph down
-        return row
     # the run goes on while the node is away, but not past the earliest next kill
     obs.hold_before(row['kill_step'] + args.gap_steps + 1)
     spawned = wait_until(lambda: graph.pid_of(name, after=t0), args.back_timeout)
@@ -139,6 +141,13 @@ def kill_one(args, obs, graph, name: str, at_step: int) -> dict:
         res = wait_until(lambda: out.first(rf'^\[{name}\] .*resumed the policy from '
                                            r'\S+ at step (\d+)', after=t_spawn), 5.0)
         row['resumed_at_step'] = int(res[1].group(1)) if res else None
+    if name == 'sumo_bridge':
+        res = wait_until(lambda: out.first(r'^\[sumo_bridge\] .*resumed from step (\d+) ',
+                                           after=t_spawn), 5.0)
+        row['resumed_s'] = round(res[0] - t0, 2) if res else None
+        row['resumed_from_step'] = int(res[1].group(1)) if res else None
+        row['resimulated_steps'] = row['kill_step'] - row['resumed_from_step'] + 1 \
+            if res else None
     row['_t_spawn'] = t_spawn
     return row
 
@@ -158,9 +167,6 @@ def analyse(args, obs, out, rows: list, run_dir: Path, code: int):
     ends = [r.get('_t0') or float('inf') for r in rows[1:]] + [float('inf')]
     for row, t_end in zip(rows, ends):
         t0, t_spawn = row.pop('_t0', None), row.pop('_t_spawn', None)
-        if row['node'] == 'sumo_bridge' and t0 is not None:
-            row['steps_after_kill'] = sum(1 for s in steps if truth[s] >= t0)
-            continue
         if t0 is None or t_spawn is None:
             continue
         window = [s for s in steps if t0 <= truth[s] < t_end]
@@ -263,9 +269,9 @@ def markdown(args, rows, summary, command: str) -> str:
         if r.get('timeout_steps'):
             notes.append(f"cameras kept their orientation at steps {r['timeout_steps']}")
         if r['node'] == 'sumo_bridge':
-            notes.append('required node: the graph shut down (run ended by design); '
-                         f"launcher exit {summary['launcher_exit']}, monitor kept "
-                         f"{summary.get('monitor_steps')} steps")
+            notes.append(f"resumed from step {r.get('resumed_from_step')} after "
+                         f"{r.get('resumed_s')} s; {r.get('resimulated_steps')} step(s) "
+                         're-simulated (published before the kill: sent again, the first kept)')
         if r.get('error'):
             notes.append(f"ERROR: {r['error']}")
         r = dict(r, lost='; '.join(notes))
@@ -289,8 +295,6 @@ def main(argv=None) -> int:
     run_dir.mkdir(parents=True, exist_ok=True)
     env = graph_env()
     nodes = [n.strip() for n in args.nodes.split(',') if n.strip()]
-    if 'sumo_bridge' in nodes:
-        nodes = [n for n in nodes if n != 'sumo_bridge'] + ['sumo_bridge']
     options = ['--respawn', '--num-cameras', str(args.num_cameras), '--seed', str(args.seed),
                '--arg', f'begin_min={args.begin_min}',
                '--arg', f'end_min={args.begin_min + args.minutes}',
@@ -299,6 +303,8 @@ def main(argv=None) -> int:
                '--set', 'sumo_bridge.min_truth_subscribers=2',
                # the drill holds the bridge at its kill steps (see the module docstring)
                '--set', 'sumo_bridge.lockstep_hold=true']
+    if args.snapshot_every is not None:
+        options += ['--set', f'sumo_bridge.snapshot_every={int(args.snapshot_every)}']
     if args.lockstep_timeout is not None:
         options += ['--set', f'sumo_bridge.lockstep_timeout_s={float(args.lockstep_timeout)}']
     print(f'[fault_drill] graphs/flatbush.yaml {" ".join(options)} (domain '
@@ -335,14 +341,12 @@ def main(argv=None) -> int:
     md = markdown(args, rows, summary, command.strip())
     (run_dir / 'drill.md').write_text(md)
     print(md, flush=True)
-    bridge_killed = 'sumo_bridge' in nodes
     ok = all(not r.get('error') for r in rows)
-    ok = ok and sorted(summary['died']) == sorted(n for n in nodes if n != 'sumo_bridge')
+    ok = ok and sorted(summary['died']) == sorted(nodes)
     # a surviving node's native crash while the graph is torn down (seen once with Fast DDS
     # after a peer was SIGKILLed) is reported, not failed: the run itself was complete
     clean = code == 0 or (code == 1 and summary['unclean_teardown'])
-    ok = ok and (summary['bridge_finished'] and clean if not bridge_killed
-                 else not summary['bridge_finished'])
+    ok = ok and summary['bridge_finished'] and clean
     print(f'[fault_drill] {"OK" if ok else "FAILED"}; report in {run_dir}/drill.json, drill.md',
           flush=True)
     return 0 if ok else 1

@@ -50,3 +50,32 @@ def test_killed_controller_and_predictor_recover_within_the_lockstep(tmp_path):
     for name in ('controller_2', 'predictor'):
         assert launcher.count(f'started {name} (pid') == 2, name
     assert 'resumed the policy from' in (out / 'logs/controller_2.log').read_text()
+
+
+@pytest.mark.timeout(420)
+def test_a_killed_bridge_resumes_from_its_snapshot_and_the_day_completes(tmp_path):
+    out = tmp_path / 'drill'
+    cmd = [sys.executable, str(ROOT / 'scripts/fault_drill.py'), '--minutes', str(MINUTES),
+           '--nodes', 'sumo_bridge', '--first-kill-step', '8', '--gap-steps', '1',
+           '--snapshot-every', '5', '--lockstep-timeout', '60', '--policy', 'picol',
+           '--out', str(out), '--timeout', '300']
+    res = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, timeout=400)
+    log = res.stdout.decode(errors='replace')
+    assert res.returncode == 0, log[-6000:]
+    report = json.loads((out / 'drill.json').read_text())
+    (bridge,) = report['kills']
+    run = report['run']
+    # the respawned bridge resumed the snapshot of step 5 and re-simulated the steps after it
+    assert bridge['resumed_from_step'] == 5 and bridge['resimulated_steps'] == 4, bridge
+    print(f"bridge resumed {bridge['resumed_s']} s after the kill, first new step after "
+          f"{bridge['first_output_s']} s")
+    # the day went on to its end: every step once in the monitor's trace, no lockstep timeout
+    assert run['bridge_finished'] and run['steps_seen'] == MINUTES, log[-6000:]
+    assert run['monitor_steps'] == MINUTES and run['monitor_missing_steps'] == []
+    assert set(run['monitor_missing_orientations'].values()) == {0}
+    assert run['bridge_lockstep_timeouts'] == 0, log[-6000:]
+    assert run['died'] == ['sumo_bridge'], run
+    launcher = (out / 'launcher.log').read_text()
+    assert launcher.count('started sumo_bridge (pid') == 2
+    for name in ('predictor', 'monitor', 'controller_1'):
+        assert launcher.count(f'started {name} (pid') == 1, name

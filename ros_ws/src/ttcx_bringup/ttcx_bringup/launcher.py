@@ -34,7 +34,8 @@ Graph file::
         params: [ttcx_core/network.yaml]  # <package>/<file> = share/<package>/config/<file>,
                                                 # or a path (relative to the graph file)
         parameters: {scenario: "${scenario}"}
-        required: false           # true: when this node exits, the graph shuts down
+        required: false           # true: when this node exits, the graph shuts down (with
+                                  # respawn: only when it exits 0 or its respawns run out)
         respawn: false            # true: restart it when it dies
         respawn_delay: 1.0        # seconds
       - name: controller_${camera}
@@ -401,7 +402,8 @@ class Launcher:
                 p.exit_codes.append(code)
                 p.reader.join(timeout=2)
                 what = describe_exit(code)
-                if p.spec.required:
+                if p.spec.required and not (code != 0 and p.spec.respawn
+                                            and p.respawns < self.max_respawns):
                     self.say(f'{p.spec.name} {what}; it is required: shutting the graph down')
                     if code != 0:
                         self.failed = True

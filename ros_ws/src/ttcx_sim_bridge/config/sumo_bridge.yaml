@@ -23,3 +23,5 @@ sumo_bridge:
     render_width: 320         # rendered frame size [px]
     render_height: 180
     ideal_for_rendered: false # also publish a rendered camera's ideal observation
+    snapshot_every: 10        # lockstep: steps between snapshots of the twin; 0 = off
+    snapshot_dir: ""          # snapshots + tilt journal (the graph: ${run_dir}/bridge_state)

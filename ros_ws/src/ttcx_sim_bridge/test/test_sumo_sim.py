@@ -93,3 +93,37 @@ def test_a_network_that_sumo_does_not_have_is_a_clear_error():
     sim = SumoSim(net, SimConfig(begin_s=AM, end_s=AM + 60), net_file=shipped_net_file('flatbush'))
     with pytest.raises(SimError, match=r"no edge for links \['8-1'\]"):
         sim.start()
+
+
+@pytest.mark.xfail(strict=False, reason='passes alone, fails after other libsumo runs in the '
+                   'same process: determinism after --load-state not established (issue 17)')
+def test_a_twin_resumed_from_its_snapshot_repeats_the_steps_up_to_the_next_demand_slice(tmp_path):
+    # SUMO's state keeps vehicles, flows, routing and random streams, but the flows of a demand
+    # slice that starts after the snapshot are parsed in another order: from the next 15-min
+    # slice on the resumed run is a different (equally valid) draw (docs/operations.md)
+    cfg = SimConfig(seed=0, begin_s=AM, end_s=AM + 60.0 * 16)
+    first = SumoSim(NET, cfg, net_file=shipped_net_file('flatbush'))
+    first.start()
+    out = {}
+    try:
+        while not first.finished:
+            if first.step == 4:
+                first.close_lanes('2-1', ())
+            if first.step == 10:
+                first.save_state(tmp_path / 'state.xml')
+                state = first.state_dict()
+            m = first.advance()
+            out[m.step] = m
+    finally:
+        first.close()
+    again = SumoSim(NET, cfg, net_file=shipped_net_file('flatbush'))
+    again.start(tmp_path / 'state.xml', state)
+    try:
+        assert again.step == 10 and again.time_s == AM + 600.0 and set(again.closed) == {'2-1'}
+        for step in range(10, 15):
+            m = again.advance()
+            assert m.step == step and m.vehicles == out[step].vehicles
+            np.testing.assert_array_equal(m.volumes, out[step].volumes)
+            np.testing.assert_array_equal(np.nan_to_num(m.speeds), np.nan_to_num(out[step].speeds))
+    finally:
+        again.close()

@@ -22,6 +22,7 @@ closures are ``ttcx_sim_bridge.cameras``.
 """
 
 import math
+import os
 from pathlib import Path
 import sys
 import time
@@ -34,11 +35,13 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Image
 from std_msgs.msg import UInt64
+from ttcx_core import validate
+from ttcx_core.health import respawn_count
 from ttcx_core.network import NetworkError
 from ttcx_core.ros import ros_io
 from ttcx_core.ros.health import NodeHealth
 from ttcx_core.ros.network_msgs import network_to_msg
-from ttcx_msgs.msg import (CameraObservation, CameraState, Incident, LinkState,
+from ttcx_msgs.msg import (CameraAction, CameraObservation, CameraState, Incident, LinkState,
                            NetworkDescription)
 from ttcx_msgs.srv import GetNetwork, InjectIncident, SetTilt
 import yaml
@@ -47,6 +50,7 @@ from .cameras import camera_list, Closure, closures_from_yaml, ClosureSchedule, 
 from .demand import DemandConfig
 from .lockstep import FINISH, Lockstep, LockstepConfig, STEP
 from .sumo_import import load_scenario
+from .snapshot import Journal, resume_decision, SnapshotStore, SUMO_FILE
 from .sumo_sim import SimConfig, SimError, SumoSim
 
 
@@ -111,6 +115,13 @@ class Bridge(Node):
         p('ideal_for_rendered', False, ParameterDescriptor(
             description='also publish the ideal observation of a rendered camera (false: its '
                         'detector node is the camera)'))
+        p('snapshot_every', 10, ParameterDescriptor(
+            description='lockstep: steps between snapshots of the twin (SUMO state, cameras, '
+                        'closures, lockstep) into snapshot_dir; a respawned bridge of the same '
+                        'launch resumes the newest; 0 = off'))
+        p('snapshot_dir', '', ParameterDescriptor(
+            description='folder for the snapshots and the tilt journal (the graph passes '
+                        '${run_dir}/bridge_state); "" = no snapshots'))
         self.mode = self.get_parameter('mode').value
         if self.mode not in ('lockstep', 'free_run'):
             self._fatal(f'mode must be lockstep or free_run, not {self.mode!r}', 2)
@@ -144,8 +155,12 @@ class Bridge(Node):
             self._fatal(f'controllers: unknown camera ids {unknown}', 2)
         self.expected = wanted or list(self.cameras.cams)
         self.sim = SumoSim(self.net, config, net_file=self.net_file)
+        snap, state = self._find_snapshot(config)
         try:
-            self.sim.start()
+            if snap is not None:
+                self.sim.start(snap / SUMO_FILE, state['sim'])
+            else:
+                self.sim.start()
         except SimError as e:
             self._fatal(str(e), 1)
         self.desc = network_to_msg(self.net)
@@ -194,6 +209,7 @@ class Bridge(Node):
                 self.expected, time.monotonic())
         except ValueError as e:
             self._fatal(f'bad lockstep parameters: {e}', 2)
+        self._resume(snap, state)
         if self.loop.config.hold:
             self.create_subscription(UInt64, ros_io.TOPIC_LOCKSTEP_HOLD,
                                      lambda msg: self.loop.hold_before(msg.data),
@@ -208,6 +224,116 @@ class Bridge(Node):
             f'{config.begin_s / 60:.0f}-{config.end_s / 60:.0f} min, step {step_s} s, '
             f'{self.mode}' + (f' (waits for controllers {self.expected})'
                               if self.mode == 'lockstep' else f' x{rtf}'))
+
+    # -- snapshots and resume ------------------------------------------------------------------
+    def _find_snapshot(self, config):
+        self.run_id = os.environ.get('TTCX_RUN_ID', '')
+        self.every = int(self.get_parameter('snapshot_every').value)
+        folder = self.get_parameter('snapshot_dir').value
+        on = self.every > 0 and bool(folder) and self.mode == 'lockstep'
+        self.snapshots = SnapshotStore(Path(folder)) if on else None
+        self.journal = Journal(Path(folder), self.run_id) if on else None
+        self.identity = {'run_id': self.run_id, 'seed': config.seed, 'begin_s': config.begin_s,
+                         'end_s': config.end_s, 'step_s': config.step_s,
+                         'scenario': str(self.get_parameter('scenario').value),
+                         'cameras': sorted(self.cameras.cams)}
+        self.tilts = []  # the commands applied for the step being decided (journaled)
+        self.replay = {}  # step -> journaled commands: steps re-simulated after a resume
+        self.replay_last = -1  # the last step published before the kill
+        self.journal_last = -1
+        if not on:
+            return None, None
+        why = resume_decision(respawn_count(), self.run_id, self.every)
+        snap = state = None
+        if not why:
+            snap, state, why = self.snapshots.latest(self.identity)
+            journal = self.journal.read()
+            if snap is None and journal:  # killed before the first snapshot: from step 0
+                self.replay, self.journal_last = journal, max(journal)
+                self.replay_last = self.journal_last
+                self.get_logger().warn(f'{why}; re-simulating from step 0 with the journal')
+                return None, None
+        if snap is None:
+            self.get_logger().info(f'snapshots every {self.every} steps into {folder}; '
+                                   f'starting the day ({why})')
+            self.journal.reset()
+        return snap, state
+
+    def _resume(self, snap, state):
+        self.resume_actions = {}  # camera -> its action for step replay_last + 1
+        if snap is None:
+            if self.replay_last >= 0:  # journal only: re-simulated from step 0
+                self._listen_for_actions()
+            return
+        s = int(state['step'])
+        self.cameras.load_state_dict(state['cameras'])
+        self.closures.load_state_dict(state['closures'])
+        self.loop.next_step, self.loop.timeouts = s, int(state['lockstep_timeouts'])
+        self.rejected, self.stale = int(state['rejected']), int(state['stale'])
+        journal = self.journal.read()
+        self.journal_last = max(journal) if journal else s - 1
+        self.replay = {k: v for k, v in journal.items() if k > s}
+        self.replay_last = self.journal_last
+        self.get_logger().info(
+            f'resumed from step {s} (snapshot {snap}); steps {s}..{self.replay_last} were '
+            'published before the kill: re-simulated with the journaled commands and sent again '
+            '(subscribers keep the first message of a step), /clock not sent again before step '
+            f'{self.replay_last} (it never goes back)')
+        self._listen_for_actions()
+
+    def _listen_for_actions(self):
+        # a decision for the step being decided at the kill may have been lost with the old
+        # process: the controllers' actions (transient-local) stand in for their set-tilt
+        self.create_subscription(CameraAction, ros_io.TOPIC_CAMERA_ACTIONS, self.on_action,
+                                 ros_io.QOS_STEP)
+
+    def _snapshot_state(self) -> dict:
+        return {'sim': self.sim.state_dict(), 'cameras': self.cameras.state_dict(),
+                'closures': self.closures.state_dict(), 'step': self.sim.step,
+                'lockstep_timeouts': self.loop.timeouts, 'rejected': self.rejected,
+                'stale': self.stale}
+
+    def _before_step(self):
+        """Replay the journaled commands of a re-simulated step; journal and snapshot."""
+        s = self.sim.step
+        for t in self.replay.pop(s, ()):
+            self.cameras.set_tilt(t['camera'], int(t['orientation']), self.sim.time_s,
+                                  t['probabilities'])
+        if self.journal is None:
+            return
+        if s > self.journal_last:
+            self.journal.append(s, self.tilts)
+            self.journal_last = s
+        self.tilts = []
+        if s > 0 and s % self.every == 0 and s > self.replay_last:
+            try:
+                self.snapshots.write(s, self.identity, self._snapshot_state(),
+                                     self.sim.save_state)
+            except OSError as e:
+                self.get_logger().warn(f'snapshot of step {s} failed: {e}')
+
+    def on_action(self, msg: CameraAction):
+        # the replay arrives while the bridge re-simulates: kept until that step is decided
+        if msg.step != self.replay_last + 1 or msg.camera_id not in self.expected or \
+                msg.camera_id in self.resume_actions or validate.action_cause(msg, self.net):
+            return
+        self.resume_actions[msg.camera_id] = msg
+        self._apply_resume_actions()
+
+    def _apply_resume_actions(self):
+        if self.sim.step != self.replay_last + 1:
+            return
+        for cid, msg in self.resume_actions.items():
+            if cid not in self.loop.decided:
+                self._apply_tilt(cid, msg.orientation, msg.probabilities)
+                self.loop.decide(cid)
+
+    def _apply_tilt(self, camera_id, orientation, probabilities):
+        res = self.cameras.set_tilt(camera_id, orientation, self.sim.time_s, probabilities)
+        if self.mode == 'lockstep' and camera_id in self.cameras.cams:
+            self.tilts.append({'camera': camera_id, 'orientation': int(orientation),
+                               'probabilities': [float(p) for p in probabilities]})
+        return res
 
     def _fatal(self, text: str, code: int):
         self.get_logger().fatal(text)
@@ -260,6 +386,8 @@ class Bridge(Node):
     def _do_step(self):
         if self.wall_start is None:
             self.wall_start = time.monotonic()
+        self._before_step()
+        replayed = self.sim.step < self.replay_last
         now = self.sim.time_s
         started, lifted = self.closures.apply(self.sim)
         for c in lifted:
@@ -273,7 +401,8 @@ class Bridge(Node):
             self.get_logger().fatal(str(e))
             raise SystemExit(1) from e
         stamp = sim_time(m.time_s)
-        self.pub_clock.publish(Clock(clock=stamp))
+        if not replayed:
+            self.pub_clock.publish(Clock(clock=stamp))
         n = len(self.net.links)
         truth = LinkState(step=m.step, interval_s=self.sim.config.step_s, ground_truth=True,
                           warmup=False, link_ids=list(self.net.link_ids),
@@ -320,6 +449,11 @@ class Bridge(Node):
         # have (or lockstep_timeout_s passed), that state has reached the monitor too, so the
         # graph, which stops when this node exits, loses no step
         self.loop.stepped(time.monotonic(), self.sim.finished)
+        if self.sim.step <= self.replay_last:  # re-simulated: decided before the kill
+            for c in self.expected:
+                self.loop.decide(c)
+        elif self.sim.step == self.replay_last + 1 and self.replay_last >= 0:
+            self._apply_resume_actions()
 
     def _render(self, t: float):
         """After each SUMO step: the rendered cameras' frames of the second that just ended."""
@@ -413,8 +547,7 @@ class Bridge(Node):
                 self.health.reject('set_tilt: not for the step being decided',
                                    f': {response.message}')
             return response
-        res = self.cameras.set_tilt(request.camera_id, request.orientation, self.sim.time_s,
-                                    request.probabilities)
+        res = self._apply_tilt(request.camera_id, request.orientation, request.probabilities)
         res.fill(response)
         if not res.accepted:
             self.rejected += 1

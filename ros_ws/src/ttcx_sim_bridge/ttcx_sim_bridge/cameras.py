@@ -97,6 +97,19 @@ class SimCameras:
             tuple(float(c * 3600.0 / observed_s) for c in counts),
             tuple(float(speeds[i]) for i in idx), tuple(int(c) for c in counts))
 
+    def state_dict(self) -> Dict:
+        """Orientation, slew, dwell, probabilities and move count of every camera (snapshot)."""
+        return {cid: {'orientation': c.orientation, 'slew_until_s': c.slew_until_s,
+                      'last_move_s': c.last_move_s, 'probabilities': list(c.probabilities),
+                      'moves': c.moves} for cid, c in self.cams.items()}
+
+    def load_state_dict(self, state: Dict):
+        for cid, st in state.items():
+            c = self.cams[cid]
+            c.orientation, c.slew_until_s = int(st['orientation']), float(st['slew_until_s'])
+            c.last_move_s, c.moves = float(st['last_move_s']), int(st['moves'])
+            c.probabilities = tuple(st['probabilities'])
+
     def covered(self) -> List[str]:
         out = []
         for cam in self.cams.values():
@@ -155,6 +168,18 @@ class ClosureSchedule:
         self.active = [c for c in self.active if c.end_s > now_s] + start
         self.done += lift
         return start, lift
+
+    def state_dict(self) -> Dict:
+        """Pending, active and done closures and the id counter (snapshot)."""
+        as_t = lambda cs: [(c.start_s, c.link_id, tuple(c.lanes), c.duration_s,  # noqa: E731
+                            c.incident_id) for c in cs]
+        return {'pending': as_t(self.pending), 'active': as_t(self.active),
+                'done': as_t(self.done), 'n': self._n}
+
+    def load_state_dict(self, state: Dict):
+        for k in ('pending', 'active', 'done'):
+            setattr(self, k, [Closure(*t) for t in state[k]])
+        self._n = int(state['n'])
 
     def apply(self, sim) -> Tuple[List[Tuple[Closure, List[int]]], List[Closure]]:
         """Lift and start what is due at the twin's current time (before its next step).

@@ -43,6 +43,10 @@ def net_edges(net_file: Path) -> set:
         raise SimError(f'cannot read SUMO network {net_file}: {err}') from err
 
 
+_COUNTERS = ('total_teleports', 'total_arrived', 'diverted', 'stuck', 'total_loaded',
+             'total_departed')
+
+
 class SimError(RuntimeError):
     """SUMO failed or was given something it cannot do."""
 
@@ -143,16 +147,26 @@ class SumoSim:
                 # a closure can cut an OD pair completely (closing 1-2 leaves 71 no way to 12):
                 # such a vehicle cannot be routed when it departs; SUMO drops it instead of
                 # aborting, and the twin counts it (unroutable)
-                '--ignore-route-errors', 'true']
+                '--ignore-route-errors', 'true',
+                # snapshots (save_state) keep SUMO's random streams: a resumed run re-simulates
+                # the steps after its snapshot exactly as the first time
+                '--save-state.rng', 'true', '--save-state.precision', '17']
         if c.meso:
             cmd += ['--mesosim', 'true']
         return cmd
 
-    def start(self):
+    def start(self, state_file: Optional[Path] = None, state: Optional[Dict] = None):
+        """Start SUMO; with ``state_file`` (written by :meth:`save_state`) and ``state`` (its
+        :meth:`state_dict`) it starts at the snapshot's time with its vehicles, flows and random
+        streams (SUMO's ``--load-state``) and the twin's own counters and closures."""
         if self.sumo is None:
             import libsumo
             self.sumo = libsumo
         cmd = self.command()
+        if state_file is not None:
+            begin = cmd.index('--begin')
+            cmd[begin + 1] = f'{float(state["time_s"]):.0f}'
+            cmd += ['--load-state', str(state_file)]
         known = net_edges(self.net_file)
         missing = [e for e in self.edges if e not in known]
         if missing:
@@ -164,6 +178,36 @@ class SumoSim:
         for e in self.edges:
             self.sumo.edge.subscribe(e, [_VAR_IDS, _VAR_SPEED])
         self.started = True
+        if state is not None:
+            self._restore(state)
+
+    # -- snapshots ------------------------------------------------------------------------------
+    def save_state(self, path: Path):
+        """SUMO's state (vehicles and their routes and devices, flows' progress, traffic lights,
+        random streams) into ``path``; the twin's own part is :meth:`state_dict`."""
+        self.sumo.simulation.saveState(str(path))
+
+    def state_dict(self) -> Dict:
+        """What lives outside SUMO: the step, counters, the vehicles on each link at the last
+        second (entry counting), closed lanes (SUMO's state does not keep lane permissions set
+        through TraCI) and closures waiting for their link to empty."""
+        return {'time_s': self.time_s, 'step': self.step,
+                'prev_ids': [sorted(ids) for ids in self._prev_ids],
+                'closed': {k: sorted(v) for k, v in self.closed.items()},
+                'pending': {k: list(v) for k, v in self._pending.items()},
+                **{k: getattr(self, k) for k in _COUNTERS}}
+
+    def _restore(self, state: Dict):
+        self.step = int(state['step'])
+        self._prev_ids = [frozenset(ids) for ids in state['prev_ids']]
+        for k in _COUNTERS:
+            setattr(self, k, int(state[k]))
+        self.closed = {k: set(v) for k, v in state['closed'].items()}
+        self._pending = {k: list(v) for k, v in state['pending'].items()}
+        for lid, lanes in self.closed.items():
+            edge = self.edges[self._link(lid)]
+            # a full closure still waiting for its link to empty keeps its lanes open
+            self._disallow(edge, sorted(set(lanes) - set(self._pending.get(edge, ()))))
 
     def close(self):
         if self.sumo is not None:
