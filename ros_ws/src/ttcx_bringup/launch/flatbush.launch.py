@@ -165,6 +165,7 @@ def _nodes(context):
                 'incidents_file': a['incidents_file'],
                 'render_cameras': a['vision'],
                 'render_fps': a['render_fps'],
+                'snapshot_dir': '{run_dir}/bridge_state'.format(**a),
             }),
         ]))
     for camera in _per_camera(a['vision'], cameras):
