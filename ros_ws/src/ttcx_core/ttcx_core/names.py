@@ -18,6 +18,7 @@ TOPIC_ROUTE = f'{NS}/route'  # ttcx_msgs/RouteRecommendation
 # std_msgs/UInt64, latched: a test harness's hold on a lockstep bridge (publish the steps
 # before this index; bridge parameter lockstep_hold)
 TOPIC_LOCKSTEP_HOLD = f'{NS}/lockstep_hold'
+TOPIC_CLOCK = '/clock'  # rosgraph_msgs/Clock, the twin's simulated time (or a replay's)
 TOPIC_DIAGNOSTICS = '/diagnostics'  # diagnostic_msgs/DiagnosticArray, every node (NodeHealth)
 
 
@@ -66,4 +67,6 @@ QOS_KINDS = {
     'observations': QosKind(reliable=True, transient_local=True, depth=1000),
     # rendered camera frames in lockstep: one control step of frames deep (60 s x 5 fps)
     'frames': QosKind(reliable=True, transient_local=False, depth=400),
+    # /clock and anything else (what a recorder offers for a topic it does not know)
+    'default': QosKind(reliable=True, transient_local=False, depth=100),
 }

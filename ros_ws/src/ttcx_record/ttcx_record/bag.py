@@ -21,30 +21,29 @@ import shutil
 import struct
 from typing import Dict, Iterator, List, Optional, Sequence, Tuple
 
+from ttcx_core import names
+
 MCAP_MAGIC = b'\x89MCAP0\r\n'
 OP_HEADER, OP_FOOTER, OP_CHUNK, OP_DATA_END = 0x01, 0x02, 0x06, 0x0F
 DEFAULT_CHUNK_SIZE = 1 << 20  # bytes of messages per MCAP chunk (rosbag2's MCAP default: 768 KiB)
 
-# QoS kinds (the node maps them to rclpy profiles, ttcx_core.ros.ros_io):
-#   latched: reliable + transient local, depth 1 (the network description)
-#   step:    reliable + transient local, depth 200 (per-step streams)
-#   default: reliable + volatile, depth 100 (/clock and anything else)
+# The QoS kinds a bag records (ttcx_core.names.QOS_KINDS; the node maps them to rclpy profiles).
 QOS_KINDS = ('latched', 'step', 'default')
-# Every topic of the graph (names as in ttcx_core.ros.ros_io), its type and QoS kind.
+# Every topic of the graph, its type and QoS kind.
 TOPICS: Dict[str, Tuple[str, str]] = {
-    '/ttcx/network': ('ttcx_msgs/msg/NetworkDescription', 'latched'),
-    '/ttcx/observations': ('ttcx_msgs/msg/CameraObservation', 'step'),
-    '/ttcx/ground_truth': ('ttcx_msgs/msg/LinkState', 'step'),
-    '/ttcx/fused_state': ('ttcx_msgs/msg/LinkState', 'step'),
-    '/ttcx/forecast': ('ttcx_msgs/msg/LinkForecast', 'step'),
-    '/ttcx/camera_actions': ('ttcx_msgs/msg/CameraAction', 'step'),
-    '/ttcx/camera_states': ('ttcx_msgs/msg/CameraState', 'step'),
-    '/ttcx/route': ('ttcx_msgs/msg/RouteRecommendation', 'default'),
-    '/clock': ('rosgraph_msgs/msg/Clock', 'default'),
+    names.TOPIC_NETWORK: ('ttcx_msgs/msg/NetworkDescription', 'latched'),
+    names.TOPIC_OBSERVATIONS: ('ttcx_msgs/msg/CameraObservation', 'step'),
+    names.TOPIC_GROUND_TRUTH: ('ttcx_msgs/msg/LinkState', 'step'),
+    names.TOPIC_FUSED_STATE: ('ttcx_msgs/msg/LinkState', 'step'),
+    names.TOPIC_FORECAST: ('ttcx_msgs/msg/LinkForecast', 'step'),
+    names.TOPIC_CAMERA_ACTIONS: ('ttcx_msgs/msg/CameraAction', 'step'),
+    names.TOPIC_CAMERA_STATES: ('ttcx_msgs/msg/CameraState', 'step'),
+    names.TOPIC_ROUTE: ('ttcx_msgs/msg/RouteRecommendation', 'default'),
+    names.TOPIC_CLOCK: ('rosgraph_msgs/msg/Clock', 'default'),
 }
 # What a replay feeds a fresh predictor and controllers with (their own outputs are left out).
-INPUT_TOPICS = ('/ttcx/network', '/ttcx/observations', '/ttcx/ground_truth',
-                '/ttcx/camera_actions', '/ttcx/camera_states', '/clock')
+INPUT_TOPICS = (names.TOPIC_NETWORK, names.TOPIC_OBSERVATIONS, names.TOPIC_GROUND_TRUTH,
+                names.TOPIC_CAMERA_ACTIONS, names.TOPIC_CAMERA_STATES, names.TOPIC_CLOCK)
 
 
 class BagError(Exception):
@@ -98,10 +97,11 @@ def rosbags_qos(kind: str):
                                     QosReliability, QosTime)
     if kind not in QOS_KINDS:
         raise BagError(f'unknown QoS kind {kind!r} (one of {", ".join(QOS_KINDS)})')
-    depth = {'latched': 1, 'step': 200, 'default': 100}[kind]
-    durability = QosDurability.VOLATILE if kind == 'default' else QosDurability.TRANSIENT_LOCAL
+    k = names.QOS_KINDS[kind]
+    durability = QosDurability.TRANSIENT_LOCAL if k.transient_local else QosDurability.VOLATILE
+    reliability = QosReliability.RELIABLE if k.reliable else QosReliability.BEST_EFFORT
     zero = QosTime(0, 0)
-    return Qos(QosHistory.KEEP_LAST, depth, QosReliability.RELIABLE, durability, zero, zero,
+    return Qos(QosHistory.KEEP_LAST, k.depth, reliability, durability, zero, zero,
                QosLiveliness.AUTOMATIC, zero, False)
 
 

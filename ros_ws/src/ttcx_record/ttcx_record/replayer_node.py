@@ -67,9 +67,9 @@ class Replayer(Node):
                       and t not in p['exclude_topics']]
             self.clock_mode = p['clock']
             if self.clock_mode == 'auto':
-                self.clock_mode = 'recorded' if '/clock' in topics else 'bag_time'
-            if self.clock_mode != 'recorded' and '/clock' in topics:
-                topics.remove('/clock')
+                self.clock_mode = 'recorded' if ros_io.TOPIC_CLOCK in topics else 'bag_time'
+            if self.clock_mode != 'recorded' and ros_io.TOPIC_CLOCK in topics:
+                topics.remove(ros_io.TOPIC_CLOCK)
             self.msgs = list(reader.messages(topics))
             qos = {}
             for t in topics:
@@ -92,7 +92,7 @@ class Replayer(Node):
                 self.get_logger().error(f'not replaying {t}: {e}')
         self.pub_clock = None
         if self.clock_mode == 'bag_time':
-            self.pub_clock = self.create_publisher(Clock, '/clock', 10)
+            self.pub_clock = self.create_publisher(Clock, ros_io.TOPIC_CLOCK, 10)
             self.create_timer(1.0 / p['clock_hz'], self.on_clock, clock=ros_io.wall_clock())
         self.started = None  # monotonic time playback began
         self.done = False

@@ -166,7 +166,7 @@ class Bridge(Node):
         self.desc = network_to_msg(self.net)
         self.pub_net = self.create_publisher(NetworkDescription, ros_io.TOPIC_NETWORK,
                                              ros_io.QOS_LATCHED)
-        self.pub_clock = self.create_publisher(Clock, '/clock', 10)
+        self.pub_clock = self.create_publisher(Clock, ros_io.TOPIC_CLOCK, 10)
         self.pub_truth = self.create_publisher(LinkState, ros_io.TOPIC_GROUND_TRUTH,
                                                ros_io.QOS_STEP)
         self.pub_obs = self.create_publisher(CameraObservation, ros_io.TOPIC_OBSERVATIONS,
@@ -178,7 +178,7 @@ class Bridge(Node):
                                       list(self.cameras.cams))
         except ValueError as e:
             self._fatal(f'render_cameras: {e}', 2)
-        self.views = {}
+        self.twin_cams = None  # rendering (twin_camera.TwinCameras), made at the first frame
         self.pub_img = {c: self.create_publisher(Image, ros_io.topic_camera_image(c),
                                                  ros_io.QOS_FRAMES) for c in self.render}
         self.pub_render_truth = {c: self.create_publisher(
@@ -455,45 +455,31 @@ class Bridge(Node):
         elif self.sim.step == self.replay_last + 1 and self.replay_last >= 0:
             self._apply_resume_actions()
 
+    def _rendering(self):
+        if self.twin_cams is None:  # cv2 and the renderer only when a camera is rendered
+            from .twin_camera import TwinCameras
+            g = self.get_parameter
+            self.twin_cams = TwinCameras(self.sim, self.cameras, self.render,
+                                         g('render_fps').value, g('render_width').value,
+                                         g('render_height').value)
+        return self.twin_cams
+
     def _render(self, t: float):
         """After each SUMO step: the rendered cameras' frames of the second that just ended."""
-        from .twin_camera import TwinCameraView
-        fps = float(self.get_parameter('render_fps').value)
-        dt_sim = self.sim.config.sim_step_s
-        n = max(1, int(round(fps * dt_sim)))
-        for cid in self.render:
-            cam = self.cameras.cams[cid]
-            view = self.views.get(cid)
-            if view is None or view.orientation != cam.orientation:
-                view = self.views[cid] = TwinCameraView(
-                    self.sim, cid, cam.orientation, width=self.get_parameter('render_width').value,
-                    height=self.get_parameter('render_height').value)
-            view.sample(t)
-            if t <= cam.slew_until_s:
-                view.take_truth()  # a slewing camera sees nothing: no crossing counts
-            for k, frame in enumerate(view.frames(n, 1.0 / fps, offset_s=-dt_sim)):
-                gray = np.ascontiguousarray(frame.mean(axis=2).astype(np.uint8))
-                msg = Image(height=gray.shape[0], width=gray.shape[1], encoding='mono8',
-                            is_bigendian=0, step=gray.shape[1], data=gray.tobytes())
-                msg.header.stamp = sim_time(t - dt_sim + k / fps)
-                msg.header.frame_id = f'camera_{cid}'
-                self.pub_img[cid].publish(msg)
+        for cid, stamp_s, gray in self._rendering().after_substep(t):
+            msg = Image(height=gray.shape[0], width=gray.shape[1], encoding='mono8',
+                        is_bigendian=0, step=gray.shape[1], data=gray.tobytes())
+            msg.header.stamp = sim_time(stamp_s)
+            msg.header.frame_id = f'camera_{cid}'
+            self.pub_img[cid].publish(msg)
 
     def _publish_render_truth(self, cid: str, step: int, step_start: float, stamp):
-        """What the detector of a rendered camera should have counted in this step: vehicles
-        across the middle of each band, over the seconds the camera was not slewing."""
-        cam = self.cameras.cams[cid]
-        view = self.views.get(cid)
-        truth = view.take_truth() if view is not None else {}
-        step_s = self.sim.config.step_s
-        observed = step_s - min(step_s, max(0.0, cam.slew_until_s - step_start))
-        links = list(truth)
+        """The exact crossings of a rendered camera's view in this step (twin_camera)."""
+        o = self._rendering().step_truth(cid, step_start)
         msg = CameraObservation(
             camera_id=cid, source=CameraObservation.SOURCE_IDEAL, step=step,
-            interval_s=observed, orientation=cam.orientation, slewing=observed <= 0,
-            link_ids=links,
-            volumes=[truth[k][0] * 3600.0 / observed if observed > 0 else 0.0 for k in links],
-            speeds=[truth[k][1] for k in links], counts=[truth[k][0] for k in links])
+            interval_s=o.interval_s, orientation=o.orientation, slewing=o.slewing,
+            link_ids=o.link_ids, volumes=o.volumes, speeds=o.speeds, counts=o.counts)
         msg.header.stamp = stamp
         msg.header.frame_id = f'camera_{cid}'
         self.pub_render_truth[cid].publish(msg)

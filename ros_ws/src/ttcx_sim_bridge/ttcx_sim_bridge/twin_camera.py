@@ -10,7 +10,8 @@ vehicles crossing the middle of the stretch, per link and direction: what the de
 counting line should see.
 """
 
-from typing import Dict, List, Tuple
+from dataclasses import dataclass
+from typing import Dict, List, Sequence, Tuple
 
 import numpy as np
 from ttcx_core.geometry import twin_view
@@ -86,3 +87,82 @@ class TwinCameraView:
                           veh.length_m, veh.width_m, veh.shade)
                   for veh, speed in self.current]
             yield self.renderer.draw(vs)
+
+
+@dataclass(frozen=True)
+class StepTruth:
+    """What the detector of a rendered camera should have counted in one control step: the
+    vehicles across the middle of each band, over the seconds the camera was not slewing.
+
+    :param interval_s: seconds of the step the camera was not slewing [s]
+    :param orientation: the camera's orientation
+    :param slewing: the camera slewed the whole step (nothing observed)
+    :param link_ids: the links of the camera's view
+    :param volumes: crossings per link over ``interval_s`` [veh/h]
+    :param speeds: mean speed of those crossings per link [m/s]
+    :param counts: crossings per link [veh]
+    """
+
+    interval_s: float
+    orientation: int
+    slewing: bool
+    link_ids: List[str]
+    volumes: List[float]
+    speeds: List[float]
+    counts: List[int]
+
+
+class TwinCameras:
+    """The rendered cameras of a running twin: a :class:`TwinCameraView` per camera (made again
+    when its orientation changes), its frames after each SUMO step and its exact crossings per
+    control step. The bridge node only turns them into messages.
+
+    :param sim: the running ``SumoSim``
+    :param cameras: the simulated PTCs (``cameras.SimCameras``: orientation and slew of each)
+    :param camera_ids: the cameras to render
+    :param fps: rendered frames per simulated second [Hz]
+    :param width: frame width [px]
+    :param height: frame height [px]
+    """
+
+    def __init__(self, sim, cameras, camera_ids: Sequence[str], fps: float, width: int,
+                 height: int):
+        self.sim, self.cameras = sim, cameras
+        self.camera_ids = list(camera_ids)
+        self.fps, self.width, self.height = float(fps), int(width), int(height)
+        self.views: Dict[str, TwinCameraView] = {}
+
+    def after_substep(self, t: float) -> List[Tuple[str, float, np.ndarray]]:
+        """After the SUMO step that ended at ``t`` [s]: every rendered camera's frames of that
+        second as (camera id, stamp [s], mono8 image)."""
+        dt_sim = self.sim.config.sim_step_s
+        n = max(1, int(round(self.fps * dt_sim)))
+        out = []
+        for cid in self.camera_ids:
+            cam = self.cameras.cams[cid]
+            view = self.views.get(cid)
+            if view is None or view.orientation != cam.orientation:
+                view = self.views[cid] = TwinCameraView(self.sim, cid, cam.orientation,
+                                                        width=self.width, height=self.height)
+            view.sample(t)
+            if t <= cam.slew_until_s:
+                view.take_truth()  # a slewing camera sees nothing: no crossing counts
+            for k, frame in enumerate(view.frames(n, 1.0 / self.fps, offset_s=-dt_sim)):
+                gray = np.ascontiguousarray(frame.mean(axis=2).astype(np.uint8))
+                out.append((cid, t - dt_sim + k / self.fps, gray))
+        return out
+
+    def step_truth(self, camera_id: str, step_start: float) -> StepTruth:
+        """The crossings of ``camera_id`` since the last call (the step that began at
+        ``step_start`` [s])."""
+        cam = self.cameras.cams[camera_id]
+        view = self.views.get(camera_id)
+        truth = view.take_truth() if view is not None else {}
+        step_s = self.sim.config.step_s
+        observed = step_s - min(step_s, max(0.0, cam.slew_until_s - step_start))
+        links = list(truth)
+        return StepTruth(
+            interval_s=observed, orientation=cam.orientation, slewing=observed <= 0,
+            link_ids=links,
+            volumes=[truth[k][0] * 3600.0 / observed if observed > 0 else 0.0 for k in links],
+            speeds=[truth[k][1] for k in links], counts=[truth[k][0] for k in links])
