@@ -9,8 +9,10 @@ ground truth, in the first ``--garbage-share`` of the steps). It never races the
 runs with ``lockstep_hold`` and this process holds it (``/ttcx/lockstep_hold``) at most one step
 ahead of the garbage, so each step's quota goes out however slow the machine is, and before the
 run's end until every garbage service request was answered and every node's rejection counter
-(on /diagnostics) has counted what was delivered to it (or ``--settle-s`` passed). It reports
-and checks:
+(on /diagnostics) has counted what was delivered to it (or ``--settle-s`` passed). Garbage
+service requests go out with at most ``MAX_IN_FLIGHT`` unanswered per service (a service keeps
+its last 10 requests in DDS: a flood beyond that overwrites requests before the server takes
+them). It reports and checks:
 
 - crashes: both graph runs exit 0 (a node dying takes the graph down non-zero);
 - corrupted state: the monitor's trace.npz of the two runs is identical (floats to 1e-9);
@@ -44,6 +46,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 HUGE = 20_000
+MAX_IN_FLIGHT = 4  # unanswered garbage requests per service at a time
 NAN, INF = float('nan'), float('inf')
 
 
@@ -314,6 +317,12 @@ class Fuzzer:
                 # reader a moment later (a response sent before that is dropped by DDS)
                 time.sleep(0.5)
                 self.ready.add(kind)
+            # flow control: services keep the last 10 requests (rmw's default service QoS) on
+            # each side, so more unanswered ones than that would overwrite each other in DDS
+            end = time.monotonic() + 10.0
+            while sum(1 for k, f in self.futures if k == kind and not f.done()) >= \
+                    MAX_IN_FLIGHT and time.monotonic() < end:
+                time.sleep(0.002)
             self.futures.append((kind, client.call_async(msg)))
         self.sent[kind] = self.sent.get(kind, 0) + 1
         return True
