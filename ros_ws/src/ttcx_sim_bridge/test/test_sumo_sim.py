@@ -1,6 +1,9 @@
 """The SUMO twin, for real (libsumo, short horizons): volumes, determinism, closures."""
 
 import dataclasses
+from pathlib import Path
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -95,12 +98,9 @@ def test_a_network_that_sumo_does_not_have_is_a_clear_error():
         sim.start()
 
 
-@pytest.mark.xfail(strict=False, reason='passes alone, fails after other libsumo runs in the '
-                   'same process: determinism after --load-state not established (issue 17)')
-def test_a_twin_resumed_from_its_snapshot_repeats_the_steps_up_to_the_next_demand_slice(tmp_path):
-    # SUMO's state keeps vehicles, flows, routing and random streams, but the flows of a demand
-    # slice that starts after the snapshot are parsed in another order: from the next 15-min
-    # slice on the resumed run is a different (equally valid) draw (docs/operations.md)
+def check_resume_repeats(tmp_path):
+    """Run 16 steps, snapshot at step 10, resume from it: steps 10-14 again, the same."""
+    tmp_path = Path(tmp_path)
     cfg = SimConfig(seed=0, begin_s=AM, end_s=AM + 60.0 * 16)
     first = SumoSim(NET, cfg, net_file=shipped_net_file('flatbush'))
     first.start()
@@ -127,3 +127,16 @@ def test_a_twin_resumed_from_its_snapshot_repeats_the_steps_up_to_the_next_deman
             np.testing.assert_array_equal(np.nan_to_num(m.speeds), np.nan_to_num(out[step].speeds))
     finally:
         again.close()
+
+
+def test_a_twin_resumed_from_its_snapshot_repeats_the_steps_up_to_the_next_demand_slice(tmp_path):
+    # SUMO's state keeps vehicles, flows, routing and random streams, but the flows of a demand
+    # slice that starts after the snapshot are parsed in another order: from the next 15-min
+    # slice on the resumed run is a different (equally valid) draw (docs/operations.md).
+    # In a fresh process, as a respawned bridge is: after other libsumo runs in one process the
+    # resumed steps differ (libsumo keeps state across simulations of one process)
+    code = (f'import runpy; runpy.run_path({__file__!r})["check_resume_repeats"]'
+            f'({str(tmp_path)!r})')
+    r = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                       timeout=300)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
