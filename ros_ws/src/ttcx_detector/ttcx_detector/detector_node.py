@@ -5,7 +5,9 @@ publishes one CameraObservation (source VISION) per ``interval_s`` of video time
 
 The orientation and slewing come from the camera's CameraState (/ttcx/camera_states); a new
 orientation switches to its preset (lines, calibration) and re-learns the background; nothing is
-counted while slewing or down. A video file ends with a last, partial observation. The pipeline is
+counted while slewing or down. With ``presets_from_twin`` (the twin's frames) the frames and the
+states are taken in stamp order (``ttcx_detector.ordering``), whichever topic delivered first,
+so one seed gives one count. A video file ends with a last, partial observation. The pipeline is
 ``ttcx_detector.pipeline`` (a ``ttcx_detector.backends`` detector, MOG2 by default or YOLO on a
 local weights file, + ByteTrack + line counting + homography speeds); ``debug_image`` publishes
 what it saw, annotated.
@@ -77,6 +79,11 @@ class Detector(Node):
         self.source = None
         self.counter = None
         self.early_state = None  # latest CameraState heard before the presets were known
+        # the twin's frames and states (two topics) taken in stamp order: one seed, one count
+        self.order = None
+        if self.get_parameter('presets_from_twin').value:
+            from .ordering import StampOrder
+            self.order = StampOrder()
         self.frames = 0
         self.slew_until = -math.inf  # camera time until which the camera slews [s]
         self.ended = False
@@ -223,7 +230,19 @@ class Detector(Node):
             self._log_once(cause)
             return
         t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-        self.on_frame(frame, t, 1.0 / self.get_parameter('fps').value, stamped=True)
+        if self.order is None:
+            self.on_frame(frame, t, 1.0 / self.get_parameter('fps').value, stamped=True)
+        else:
+            self._apply(self.order.frame(t, (frame, t)))
+
+    def _apply(self, items):
+        from .ordering import FRAME
+        for kind, item in items:
+            if kind == FRAME:
+                self.on_frame(item[0], item[1], 1.0 / self.get_parameter('fps').value,
+                              stamped=True)
+            else:
+                self._apply_state(item)
 
     def on_state(self, msg: CameraState):
         self.health.heard('camera_states')
@@ -236,6 +255,13 @@ class Detector(Node):
         if self.counter is None:
             self.early_state = msg  # applied when counting starts (the presets are known)
             return
+        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        if self.order is None:
+            self._apply_state(msg)
+        else:
+            self._apply(self.order.state(t, msg))
+
+    def _apply_state(self, msg: CameraState):
         t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
         if msg.state == CameraState.STATE_READY:
             # ready by this stamp at the latest; a known end of the slew stays (frames queued
