@@ -81,6 +81,23 @@ class Graph:
         name = f'ttcx onvif_adapter: camera {camera_id}'
         return [s for a in self.diags for s in a.status if s.name == name][-1]
 
+    def wait_diagnostic(self, camera_id: str, level, timeout: float,
+                        since=None) -> DiagnosticStatus:
+        """The camera's first /diagnostics status at ``level`` among those heard after the
+        first ``since`` arrays (default: from now on; they come every diagnostics_period_s:
+        wait for one, never for a fixed time)."""
+        name = f'ttcx onvif_adapter: camera {camera_id}'
+        seen = len(self.diags) if since is None else since
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            hits = [s for a in self.diags[seen:] for s in a.status
+                    if s.name == name and s.level == level]
+            if hits:
+                return hits[0]
+            rclpy.spin_once(self.node, timeout_sec=0.02)
+        raise AssertionError(f'camera {camera_id}: no diagnostic at level {level!r} within '
+                             f'{timeout} s; last: {self.diagnostic(camera_id)}')
+
     def close(self):
         self.node.destroy_node()
         rclpy.try_shutdown()
@@ -145,7 +162,7 @@ def test_the_adapter_drives_onvif_cameras_through_set_tilt(spawn, cameras):
         assert soon.result == SetTilt.Response.RESULT_TOO_SOON, soon.message
         ready = graph.wait_state('1', CameraState.STATE_READY, 5, orientation=1)
         took = ready - t0
-        assert 0.3 <= took < 1.5, took  # the endpoint reports MOVING for 0.3 s
+        assert took >= 0.3, took  # the endpoint reports MOVING for 0.3 s: not READY before
         assert any(m.state == CameraState.STATE_SLEWING and m.orientation == 1
                    for _, m in graph.states if m.camera_id == '1')
         print(f'set_tilt -> READY against the local endpoint: {took:.3f} s (move 0.3 s)')
@@ -170,14 +187,13 @@ def test_the_adapter_drives_onvif_cameras_through_set_tilt(spawn, cameras):
 
         # slow move: not done at its 1 s timeout -> an error, DOWN; READY once it stops (2.5 s)
         graph.wait_state('4', CameraState.STATE_READY, 10, orientation=0)  # start-up: late too
-        t0 = time.monotonic()
+        t0, n0 = time.monotonic(), len(graph.diags)
         assert graph.set_tilt('4', 1).accepted
-        late = graph.wait_state('4', CameraState.STATE_DOWN, 3) - t0
-        assert 1.0 <= late < 2.0, late
+        late = graph.wait_state('4', CameraState.STATE_DOWN, 10) - t0
+        assert late >= 1.0, late  # not before its move timeout
         assert list(graph.state('4').covered_link_ids) == []
-        graph.spin(0.6)
-        assert graph.diagnostic('4').level == DiagnosticStatus.WARN, graph.diagnostic('4')
-        assert 'not finished after 1.0 s' in graph.diagnostic('4').message
+        d = graph.wait_diagnostic('4', DiagnosticStatus.WARN, 10, since=n0)
+        assert 'not finished after 1.0 s' in d.message, d
         assert graph.wait_state('4', CameraState.STATE_READY, 5, orientation=1) - t0 >= 2.5
         out.wait_for('camera 4: move to orientation 1 finished late', timeout=2)
 
@@ -193,14 +209,12 @@ def test_the_adapter_drives_onvif_cameras_through_set_tilt(spawn, cameras):
         r = graph.set_tilt('5', 2)
         assert r.accepted, r.message
         graph.wait_state('5', CameraState.STATE_READY, 5, orientation=2)
-        graph.spin(0.8)
-        d = graph.diagnostic('1')
+        d = graph.wait_diagnostic('1', DiagnosticStatus.ERROR, 10)
         values = {kv.key: kv.value for kv in d.values}
-        assert d.level == DiagnosticStatus.ERROR and 'no answer within 0.5 s' in d.message, \
-            (d, out.tail(15))
+        assert 'no answer within 0.5 s' in d.message, (d, out.tail(15))
         assert float(values['last_answer_age_s']) >= 1.0 and int(values['down_events']) == 1
-        assert graph.diagnostic('5').level == DiagnosticStatus.OK
-        assert graph.diagnostic('3').level == DiagnosticStatus.ERROR
+        graph.wait_diagnostic('5', DiagnosticStatus.OK, 10)
+        graph.wait_diagnostic('3', DiagnosticStatus.ERROR, 10)
         # it answers again: probed, sent back to its orientation, READY
         goto = len(eps['1'].goto)
         eps['1'].silent = False

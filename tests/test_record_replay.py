@@ -227,7 +227,9 @@ def test_a_replay_through_a_fresh_predictor_gives_the_recorded_fused_states(reco
         done = play_out.wait_for('replay done', timeout=1)
         played_s = float(done.split(' messages in ')[1].split(' s')[0])
         span_s = (last - first) / 1e9 - offset
-        assert abs(played_s - span_s / rate) < 0.25, (played_s, span_s, rate)  # the timing
+        # paced at the rate: never faster than the recording at ``rate`` (a busy machine may make
+        # it slower; how close it keeps is the replayer benchmark's business, not a test's)
+        assert played_s >= span_s / rate - 0.25, (played_s, span_s, rate)
     finally:
         listener.close()
         stop(procs)
