@@ -255,9 +255,10 @@ def test_a_replay_through_a_fresh_predictor_gives_the_recorded_fused_states(reco
 
 def test_a_recorder_killed_with_sigkill_leaves_a_bag_that_recovers_a_prefix(tmp_path):
     """A publisher's sequence counter (CameraAction.step) at ~1 kHz, recorded with 4 KiB chunks;
-    once the recorder has heard everything, SIGKILL: the recovered bag holds 0..k-1 and loses
-    at most one chunk's worth of messages."""
+    once the recorder has written everything (its /diagnostics), SIGKILL: the recovered bag
+    holds 0..k-1 and loses at most one chunk's worth of messages."""
     import subprocess
+    from diagnostic_msgs.msg import DiagnosticArray
     from ttcx_msgs.msg import CameraAction
     from ttcx_record import bag
     env = new_env()
@@ -273,6 +274,14 @@ def test_a_recorder_killed_with_sigkill_leaves_a_bag_that_recovers_a_prefix(tmp_
         qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.VOLATILE)
         pub = node.create_publisher(CameraAction, topic, qos)
+        written = [0]
+
+        def on_diagnostics(arr):
+            for st in arr.status:
+                if st.name == 'ttcx recorder':
+                    v = {kv.key: kv.value for kv in st.values}.get('messages_written')
+                    written[0] = max(written[0], int(v or 0))
+        node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, 10)
         end = time.monotonic() + 30
         while pub.get_subscription_count() == 0:  # the recorder discovers the topic's type
             assert time.monotonic() < end and rec.poll() is None, rec_out.text()
@@ -290,7 +299,12 @@ def test_a_recorder_killed_with_sigkill_leaves_a_bag_that_recovers_a_prefix(tmp_
             if seq % 10 == 9:
                 time.sleep(0.01)
         pub_s = time.monotonic() - t0
-        time.sleep(1.5)  # the recorder has heard everything: what is lost is its pending chunk
+        # once the recorder has written everything (its /diagnostics say so; a busy machine
+        # makes that later, not different), what a SIGKILL loses is its pending chunk
+        end = time.monotonic() + 120
+        while written[0] < n and time.monotonic() < end and rec.poll() is None:
+            rclpy.spin_once(node, timeout_sec=0.05)
+        assert written[0] >= n, (written[0], rec_out.text()[-3000:])
         os.killpg(rec.pid, signal.SIGKILL)
         rec.wait(timeout=10)
     finally:
