@@ -212,6 +212,10 @@ def test_lockstep_goes_on_without_a_silent_controller_and_says_so(spawn, ros_env
                                 'sumo_bridge.min_truth_subscribers=0', '--set',
                                 'sumo_bridge.startup_timeout_s=3.0', '--set',
                                 'sumo_bridge.lockstep_timeout_s=0.3',
+                                # the run is 3 steps: a predictor still loading its model
+                                # when they are done (seen once, 15 s at load 8) gets the
+                                # time to stop cleanly; persistence loads in a moment
+                                '--arg', 'model=', '--sigint-timeout', '60',
                                 '--log-dir', str(tmp_path)], ros_env)
     assert proc.wait(timeout=120) == 0, out.text()
     text = out.text()
