@@ -20,11 +20,12 @@ args:
   forecast_every: 5    # predictor cycle in control steps (paper: 5; 1 = forecast every minute)
   blind_after: -1      # >= 0: predictor-only baseline, observations discarded from this step
   incidents_file: ""   # YAML with an incidents: list (lane closures), e.g. for the link task
-  policy: picol        # picol | static | round_robin | uniform | greedy
+  policy: picol        # picol | lookahead | static | round_robin | uniform | greedy
   task: network        # picol/greedy loss: network | route | link
   epsilon: 0.0         # picol exploration (paper: 0 network, 0.3 route and link)
   gamma: 1.0           # picol learning rate (paper: 1)
   forget: 0.0          # picol: discount of old log-weights (0 = the paper's PiCOL)
+  bonus: 0.0           # lookahead: weight of a link's staleness (0 = expected capture only)
   warmup_steps: 60     # uniformly random steps before PiCOL takes over (paper: one hour)
   origin: ""           # task=route: trip origin node (paper: 12)
   destination: ""      # task=route: trip destination node (paper: 8)
@@ -97,6 +98,6 @@ nodes:
     params: [ttcx_controller/controller.yaml]
     parameters: {camera_id: "${camera}", seed: "${seed}", use_sim_time: true,
                  policy: "${policy}", task: "${task}", epsilon: "${epsilon}", gamma: "${gamma}",
-                 forget: "${forget}", warmup_steps: "${warmup_steps}", origin: "${origin}",
+                 forget: "${forget}", bonus: "${bonus}", warmup_steps: "${warmup_steps}", origin: "${origin}",
                  destination: "${destination}",
                  policy_file: "${run_dir}/policies/"}  # resumed after a respawn (--respawn)

@@ -42,6 +42,7 @@ DEFAULTS = {
     'epsilon': 0.0,
     'gamma': 1.0,
     'forget': 0.0,
+    'bonus': 0.0,
     'warmup_steps': 60,
     'origin': '',
     'destination': '',
@@ -82,7 +83,7 @@ def generate_launch_description():
         DeclareLaunchArgument('incidents_file', default_value='', description=(
             'YAML with an incidents: list (lane closures), e.g. for the link task')),
         DeclareLaunchArgument('policy', default_value='picol', description=(
-            'picol | static | round_robin | uniform | greedy')),
+            'picol | lookahead | static | round_robin | uniform | greedy')),
         DeclareLaunchArgument('task', default_value='network', description=(
             'picol/greedy loss: network | route | link')),
         DeclareLaunchArgument('epsilon', default_value='0.0', description=(
@@ -91,6 +92,8 @@ def generate_launch_description():
             'picol learning rate (paper: 1)')),
         DeclareLaunchArgument('forget', default_value='0.0', description=(
             "picol: discount of old log-weights (0 = the paper's PiCOL)")),
+        DeclareLaunchArgument('bonus', default_value='0.0', description=(
+            "lookahead: weight of a link's staleness (0 = expected capture only)")),
         DeclareLaunchArgument('warmup_steps', default_value='60', description=(
             'uniformly random steps before PiCOL takes over (paper: one hour)')),
         DeclareLaunchArgument('origin', default_value='', description=(
@@ -291,6 +294,7 @@ def _nodes(context):
                     'epsilon': c['epsilon'],
                     'gamma': c['gamma'],
                     'forget': c['forget'],
+                    'bonus': c['bonus'],
                     'warmup_steps': c['warmup_steps'],
                     'origin': c['origin'],
                     'destination': c['destination'],

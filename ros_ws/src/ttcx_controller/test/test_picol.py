@@ -8,8 +8,8 @@ import pytest
 
 from ttcx_controller import persist
 from ttcx_controller.baselines import camera_rng, make_policy, PolicyConfig
-from ttcx_controller.picol import (Feedback, LinkLoss, make_loss, NetworkLoss, od_subgraph,
-                                   PiCOL)
+from ttcx_controller.picol import (Feedback, LinkLoss, LookAhead, make_loss, NetworkLoss,
+                                   od_subgraph, PiCOL)
 from ttcx_core.metrics import JointActions, regret, uncovered_share
 from ttcx_core.network import coverage, load_network, orientation_masks
 
@@ -165,3 +165,75 @@ def test_bad_policy_files_are_refused_with_the_reason(net, tmp_path):
     data['state']['log_pi'] = [0.0, 0.0]
     p.write_text(json.dumps(data))
     assert 'log_pi must be 4' in persist.load(p, meta, pol)[1]
+
+
+def seen(net, volumes, observed, step=0):
+    """Feedback with an observation mask (the links in ``observed`` measured this step)."""
+    f = fb(net, volumes, step=step)
+    idx = net.link_index()
+    mask = np.zeros(len(net.links), dtype=bool)
+    for lid in observed:
+        mask[idx[lid]] = True
+    return Feedback(f.step, f.volumes, f.travel_times, f.others, observed=mask)
+
+
+def test_lookahead_scores_the_expected_next_state_not_one_noisy_count(net):
+    masks = orientation_masks(net, '1')  # 1-2/2-1 | 1-70/71-1 | 1-8 | 3-1
+    pol = LookAhead(masks, NetworkLoss(), camera_rng(0, '1'), warmup_steps=1, smooth=0.25)
+    i = net.link_index()
+    pol.decide(1, seen(net, {'1-8': 400, '3-1': 400}, ['1-8', '3-1']))
+    # one noisy minute on 1-8 (a burst of 1,200 veh/h) moves its expected volume a quarter
+    pol.decide(2, seen(net, {'1-8': 1200, '3-1': 400}, ['1-8', '3-1']))
+    assert pol.est[i['1-8']] == pytest.approx(600.0) and pol.est[i['3-1']] == 400.0
+    # the update used the expected state: PiCOL on the same feedback sees the burst in full,
+    # so the orientation watching 1-8 (index 2) leaves less uncovered there
+    ref = PiCOL(masks, NetworkLoss(), camera_rng(0, '1'), warmup_steps=1)
+    ref.decide(1, seen(net, {'1-8': 400, '3-1': 400}, ['1-8', '3-1']))
+    ref.decide(2, seen(net, {'1-8': 1200, '3-1': 400}, ['1-8', '3-1']))
+    assert pol.last_losses[2] == pytest.approx(0.4) and ref.last_losses[2] == pytest.approx(0.25)
+    # a link not observed takes the forecast it was fused with
+    pol.decide(3, seen(net, {'1-8': 1200, '3-1': 250}, ['1-8']))
+    assert pol.est[i['3-1']] == 250.0 and pol.age[i['3-1']] == 1 and pol.age[i['1-8']] == 0
+
+
+def test_lookahead_bonus_sends_a_camera_to_the_link_it_has_not_seen_for_longest(net):
+    masks = orientation_masks(net, '1')
+    f_seen = seen(net, {'1-8': 300, '3-1': 300}, ['1-8'])  # 3-1 only forecast, never seen
+
+    def after(bonus):
+        pol = LookAhead(masks, NetworkLoss(), camera_rng(0, '1'), gamma=20.0, warmup_steps=1,
+                        bonus=bonus)
+        for t in range(1, 30):
+            pol.decide(t, f_seen)
+        return pol.probabilities
+    p0, p1 = after(0.0), after(1.0)
+    assert p0[2] == pytest.approx(p0[3])  # same expected volume: no preference
+    assert p1[3] > 0.99  # the stale link is worth looking at
+    with pytest.raises(ValueError):
+        LookAhead(masks, NetworkLoss(), camera_rng(0, '1'), bonus=-1.0)
+
+
+def test_a_saved_lookahead_policy_resumes_exactly_and_bad_state_is_refused(net, tmp_path):
+    masks = orientation_masks(net, '3')
+    meta = {'camera_id': '3', 'fingerprint': net.fingerprint(), 'policy': 'lookahead',
+            'task': 'network', 'run_id': 'r1'}
+    feeds = [seen(net, {'3-1': 100 + 37 * (t % 7), '4-3': 50 * (t % 3)},
+                  ['3-1'] if t % 3 else ['4-3'], step=t) for t in range(60)]
+
+    def fresh():
+        return make_policy('lookahead', PolicyConfig(len(masks), warmup_steps=5, bonus=0.5,
+                                                     gamma=5.0), camera_rng(9, '3'), masks,
+                           NetworkLoss())
+    whole = fresh()
+    ref = [whole.decide(t + 1, feeds[t])[0] for t in range(60)]
+    first = fresh()
+    got = [first.decide(t + 1, feeds[t])[0] for t in range(30)]
+    persist.save(tmp_path / 'p.json', meta, 31, first)
+    second = fresh()
+    assert persist.load(tmp_path / 'p.json', meta, second) == (31, '')
+    got += [second.decide(t + 1, feeds[t])[0] for t in range(30, 60)]
+    assert got == ref
+    data = json.loads((tmp_path / 'p.json').read_text())
+    data['state']['age'] = None
+    (tmp_path / 'p.json').write_text(json.dumps(data))
+    assert 'both be given' in persist.load(tmp_path / 'p.json', meta, fresh())[1]

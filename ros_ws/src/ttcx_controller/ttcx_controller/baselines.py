@@ -15,7 +15,8 @@ import zlib
 
 import numpy as np
 
-POLICIES = ('picol', 'static', 'round_robin', 'uniform', 'greedy')
+POLICIES = ('picol', 'static', 'round_robin', 'uniform', 'greedy', 'lookahead')
+LEARNING = ('picol', 'greedy', 'lookahead')  # the policies that need masks and a task loss
 
 
 def camera_rng(seed: int, camera_id: str) -> np.random.Generator:
@@ -34,6 +35,7 @@ class PolicyConfig:
     epsilon: float = 0.0  # picol: exploration (paper: 0 network, 0.3 route and link)
     warmup_steps: int = 60  # picol: uniformly random steps first (paper: one hour)
     forget: float = 0.0  # picol: discount of old log-weights (0 = the paper's PiCOL)
+    bonus: float = 0.0  # lookahead: weight of a link's staleness (0 = expected capture only)
 
     def __post_init__(self):
         if self.num_orientations < 1:
@@ -51,6 +53,8 @@ class PolicyConfig:
             raise ValueError(f'forget must be in [0, 1), got {self.forget}')
         if self.warmup_steps < 1:
             raise ValueError(f'warmup_steps must be >= 1, got {self.warmup_steps}')
+        if not self.bonus >= 0:
+            raise ValueError(f'bonus must be >= 0, got {self.bonus}')
 
 
 class _Stateless:
@@ -117,13 +121,16 @@ _CLASSES = {c.name: c for c in (StaticPolicy, RoundRobinPolicy, UniformPolicy)}
 def make_policy(name: str, config: PolicyConfig, rng: np.random.Generator, masks=None,
                 loss=None):
     """Any policy by name. ``picol`` and ``greedy`` also need the camera's orientation masks
-    (``picol.orientation_masks``) and a task loss (``picol.make_loss``)."""
-    from .picol import Greedy, PiCOL
-    if name in ('picol', 'greedy'):
+    (``picol.orientation_masks``) and a task loss (``picol.make_loss``); so does ``lookahead``."""
+    from .picol import Greedy, LookAhead, PiCOL
+    if name in LEARNING:
         if masks is None or loss is None:
             raise ValueError(f'policy {name} needs the orientation masks and a task loss')
         if name == 'greedy':
             return Greedy(masks, loss, rng, config.static_orientation)
+        if name == 'lookahead':
+            return LookAhead(masks, loss, rng, config.gamma, config.epsilon,
+                             config.warmup_steps, config.forget, config.bonus)
         return PiCOL(masks, loss, rng, config.gamma, config.epsilon, config.warmup_steps,
                      config.forget)
     try:

@@ -1,9 +1,10 @@
 """One controller per pan-tilt camera: decides the camera's orientation every control step,
 publishes the decision (CameraAction) and commands the camera through SetTilt.
 
-Policies: PiCOL (default; ``task`` network | route | link) and the baselines static,
+Policies: PiCOL (default; ``task`` network | route | link), LookAhead (PiCOL on the expected
+next-step state with a staleness ``bonus``; beyond the paper) and the baselines static,
 round_robin, uniform, greedy. With ``trigger: fused_state`` it decides step t + 1 when the fused
-state of step t arrives; PiCOL and greedy also need the other cameras' step-t actions
+state of step t arrives; PiCOL, LookAhead and greedy also need the other cameras' step-t actions
 (/ttcx/camera_actions) and wait up to ``peer_timeout_s`` for them (a peer still missing then is
 taken at its last known orientation, counted and logged).
 
@@ -26,6 +27,7 @@ from pathlib import Path
 import sys
 import time
 
+import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from ttcx_core import validate
@@ -37,8 +39,11 @@ from ttcx_msgs.msg import CameraAction, LinkState, NetworkDescription
 from ttcx_msgs.srv import SetTilt
 
 from . import persist
-from .baselines import camera_rng, make_policy, PolicyConfig, POLICIES
+from .baselines import camera_rng, LEARNING, make_policy, PolicyConfig, POLICIES
 from .picol import Feedback, make_loss, TASKS
+
+# statuses that mean "measured at this step" (the look-ahead's running means use them)
+OBSERVED_STATUSES = (LinkState.STATUS_OBSERVED, LinkState.STATUS_FUSED)
 
 
 def check_state(msg: LinkState, index) -> str:
@@ -67,6 +72,9 @@ class Controller(Node):
         d('warmup_steps', 60, ParameterDescriptor(description='uniform random steps first'))
         d('forget', 0.0, ParameterDescriptor(
             description='picol: discount of old log-weights; 0 = the paper', dynamic_typing=True))
+        d('bonus', 0.0, ParameterDescriptor(
+            description="lookahead: weight of a link's staleness; 0 = expected capture only",
+            dynamic_typing=True))
         d('origin', '', ParameterDescriptor(description='task=route: origin node'))
         d('destination', '', ParameterDescriptor(description='task=route: destination node'))
         d('static_orientation', 0, ParameterDescriptor(description="orientation for 'static'"))
@@ -141,7 +149,8 @@ class Controller(Node):
                                        dwell_steps=g('dwell_steps'), gamma=float(g('gamma')),
                                        epsilon=float(g('epsilon')),
                                        warmup_steps=g('warmup_steps'),
-                                       forget=float(g('forget')))
+                                       forget=float(g('forget')),
+                                       bonus=float(g('bonus')))
             self.policy = self._new_policy()
         except (KeyError, ValueError) as e:
             self._fatal(f'camera {self.camera_id}: {e}')
@@ -196,7 +205,7 @@ class Controller(Node):
     def _new_policy(self):
         loss = make_loss(self.task, self.net, self.get_parameter('origin').value,
                          self.get_parameter('destination').value) \
-            if self.policy_name in ('picol', 'greedy') else None
+            if self.policy_name in LEARNING else None
         return make_policy(self.policy_name, self.config,
                            camera_rng(self.get_parameter('seed').value, self.camera_id),
                            orientation_masks(self.net, self.camera_id), loss)
@@ -301,8 +310,10 @@ class Controller(Node):
         if t >= 1:
             known.update({c: self.last_known[c][1] for c in self.peers if c in self.last_known})
             known.update(self.peer_actions.get(t, {}))
-        vol, tt = in_network_order(msg.link_ids, self.index, msg.volumes, msg.travel_times)
-        return Feedback(t, vol, tt, coverage(self.net, known, exclude=self.camera_id))
+        vol, tt, st = in_network_order(msg.link_ids, self.index, msg.volumes, msg.travel_times,
+                                       msg.statuses)
+        return Feedback(t, vol, tt, coverage(self.net, known, exclude=self.camera_id),
+                        observed=np.isin(st, OBSERVED_STATUSES))
 
     def decide(self, step: int, fb):
         self.step = step

@@ -46,6 +46,7 @@ class EpisodeSpec:
     epsilon: float = 0.0
     warmup_steps: int = 60
     forget: float = 0.0
+    bonus: float = 0.0  # lookahead: staleness weight
     dwell_steps: int = 5
     static_orientation: int = 0
 
@@ -61,7 +62,7 @@ class EpisodeSpec:
                                                    num_orientations - 1),
                             dwell_steps=self.dwell_steps, gamma=self.gamma,
                             epsilon=self.epsilon, warmup_steps=self.warmup_steps,
-                            forget=self.forget)
+                            forget=self.forget, bonus=self.bonus)
 
 
 @dataclass
@@ -165,7 +166,7 @@ def run_episode(day: Day, spec: EpisodeSpec, predictor_model=None) -> RunSummary
             decided, probs = {}, {}
             for cid in ids:
                 fb = Feedback(t, out.volumes, out.travel_times,
-                              coverage(net, actions, exclude=cid))
+                              coverage(net, actions, exclude=cid), observed=out.observed)
                 decided[cid], probs[cid] = policies[cid].decide(t + 1, fb)
         for cid in ids:
             cameras.set_tilt(cid, decided[cid], m.time_s, probs.get(cid, ()))

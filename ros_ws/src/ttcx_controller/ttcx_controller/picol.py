@@ -18,6 +18,15 @@ tasks' losses are "the share of a weight vector w_t the joint action leaves unco
   empty links, so we weight the candidate paths' links by their travel time instead: cameras are
   pushed to keep the slow (uncertain, incident-prone) links of the trip observed.
 
+``LookAhead`` (beyond the paper; the paper's PiCOL stays the faithful baseline) keeps the same
+correlated exponential weights but scores each orientation by what it will capture or reveal at
+t + 1: the loss weights come from each link's *expected* state at t + 1 — for a link observed
+now, a running mean of its counts (one minute's count is Poisson noise: ±2 vehicles of 5), for
+one not observed, the forecast it was fused with (the predictor's forecast for the block that
+holds t + 1 in four steps of five) — times (1 + bonus * staleness), staleness growing from 0
+when the link was seen this step to 1 after ``STALE_STEPS`` unobserved steps: the value of
+looking at a link whose estimate is oldest, hence least certain.
+
 Policies decide step t + 1 from the feedback of step t. The first ``warmup_steps`` steps are
 uniformly random (the paper's one-hour warm-up); every draw comes from the camera's own seeded
 generator. ``forget`` > 0 (beyond the paper) discounts old log-weights so a policy can recover
@@ -42,6 +51,7 @@ class Feedback:
     volumes: np.ndarray  # [links] fused volumes, veh/h
     travel_times: np.ndarray  # [links] fused travel times, s
     others: np.ndarray  # [links] bool: covered by the other cameras at this step
+    observed: Optional[np.ndarray] = None  # [links] bool: measured at this step (None: unknown)
 
 
 # -- losses ----------------------------------------------------------------------------------
@@ -214,6 +224,69 @@ class PiCOL:
         self.loss.load_state_dict(state.get('loss', {}))
         self.log_pi = log_pi
         self.updates = int(state.get('updates', 0))
+
+
+class LookAhead(PiCOL):
+    """PiCOL on the expected state of the next step, with a bonus for stale links (module
+    docstring). ``bonus`` 0: pure expected capture; ``smooth``: weight of the newest count in
+    an observed link's running mean."""
+
+    name = 'lookahead'
+    STALE_STEPS = 20  # a round-robin tour of four orientations held five steps each
+
+    def __init__(self, masks: np.ndarray, loss, rng: np.random.Generator, gamma: float = 1.0,
+                 epsilon: float = 0.0, warmup_steps: int = 60, forget: float = 0.0,
+                 bonus: float = 0.0, smooth: float = 0.3):
+        super().__init__(masks, loss, rng, gamma, epsilon, warmup_steps, forget)
+        if not (bonus >= 0 and 0 < smooth <= 1):
+            raise ValueError('need bonus >= 0 and 0 < smooth <= 1')
+        self.bonus, self.smooth = float(bonus), float(smooth)
+        self.est: Optional[np.ndarray] = None  # [links] expected volume at the next step
+        self.age: Optional[np.ndarray] = None  # [links] steps since last observed
+
+    def expected(self, fb: Feedback) -> Feedback:
+        """The feedback with each link's expected next-step volume in place of this step's."""
+        s = np.nan_to_num(np.asarray(fb.volumes, dtype=np.float64), nan=0.0).clip(min=0.0)
+        seen = np.ones(len(s), dtype=bool) if fb.observed is None else \
+            np.asarray(fb.observed, dtype=bool)
+        if self.est is None:
+            self.est, self.age = s.copy(), np.where(seen, 0, self.STALE_STEPS).astype(np.int64)
+        else:
+            self.est = np.where(seen, (1.0 - self.smooth) * self.est + self.smooth * s, s)
+            self.age = np.where(seen, 0, np.minimum(self.age + 1, self.STALE_STEPS))
+        return Feedback(fb.step, self.est.copy(), fb.travel_times, fb.others, fb.observed)
+
+    def decide(self, step: int, fb: Optional[Feedback]) -> Tuple[int, np.ndarray]:
+        if fb is not None:
+            w = self.loss.weights(self.expected(fb))
+            w = w * (1.0 + self.bonus * self.age / self.STALE_STEPS)
+            if step >= self.warmup_steps:
+                self.update(w, np.asarray(fb.others, dtype=bool))
+        if step < self.warmup_steps:
+            return int(self.rng.integers(self.k)), np.full(self.k, 1.0 / self.k)
+        p = self.probabilities
+        p = p / p.sum()
+        return draw(self.rng, p), p
+
+    def state_dict(self) -> Dict:
+        state = super().state_dict()
+        state['expected'] = None if self.est is None else self.est.tolist()
+        state['age'] = None if self.age is None else self.age.tolist()
+        return state
+
+    def load_state_dict(self, state: Dict) -> None:
+        est, age = state.get('expected'), state.get('age')
+        if (est is None) != (age is None):
+            raise ValueError('expected and age must both be given or both be null')
+        if est is not None:
+            est = np.asarray(est, dtype=np.float64)
+            age = np.asarray(age, dtype=np.int64)
+            n = len(self.masks[0])
+            if est.shape != (n,) or age.shape != (n,) or not np.all(np.isfinite(est)) or \
+                    np.any(age < 0):
+                raise ValueError(f'expected and age must be {n} finite numbers (age >= 0)')
+        super().load_state_dict(state)
+        self.est, self.age = est, age
 
 
 class Greedy:

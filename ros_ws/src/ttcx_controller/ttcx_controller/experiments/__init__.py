@@ -17,7 +17,10 @@ state of the step it decides and only runs in-process. Results: ``results.md`` a
 - network: hourly ObsMAPE / ObsMAE / FusionMAPE / FusionMAE (paper Eq. obs-maemape,
   fu-maemape), captured share against the oracle's, regret against the best fixed joint action
   (normalised by sqrt(2 T K ln K)), for PiCOL-Net (epsilon 0, gamma 1), PiCOL tuned (gamma 20,
-  forgetting 0.01), greedy, static, round-robin, uniform and the oracle;
+  forgetting 0.01), LookAhead without and with its staleness bonus (beyond the paper; gamma 20,
+  forgetting 0.05), greedy, static, round-robin, uniform and the oracle; ``--grid`` adds a
+  policy at every point of a parameter grid (how LookAhead's parameters were chosen, on seeds
+  other than the reported ones);
 - route: trips from ``--origin`` to ``--destination`` leaving every minute from
   ``--trip-start`` (paper: 12 -> 8 from minute 290) with a full closure (paper: 3-1, ten minutes
   later), re-planned at every node on the predictor-only, PiCOL (route task, epsilon 0.3) and

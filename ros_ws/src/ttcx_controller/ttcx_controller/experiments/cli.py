@@ -9,7 +9,7 @@ from ttcx_core.network import load_network
 from . import __doc__ as DOC
 from ..episode import EpisodeSpec, incidents_arg
 from .report import report_link, report_network, report_route
-from .run import run_all, VARIANTS
+from .run import grid_variants, parse_grid, run_all, VARIANTS
 
 
 def parse_args(argv=None):
@@ -26,6 +26,12 @@ def parse_args(argv=None):
                     help='keep the traces already in --out/runs (resume an interrupted run, or '
                          're-report); only missing runs are executed')
     ap.add_argument('--variants', default='', help='comma-separated subset of the variants')
+    ap.add_argument('--grid', default='',
+                    help='also run --grid-policy at every point of a parameter grid, e.g. '
+                         '"gamma=5,20 forget=0.01,0.05 bonus=0,0.5" (keys: gamma, epsilon, '
+                         'forget, bonus); with --variants, name the named ones to keep')
+    ap.add_argument('--grid-policy', dest='grid_policy', default='lookahead',
+                    choices=('picol', 'lookahead'))
     ap.add_argument('--begin-min', dest='begin_min', type=float, default=None)
     ap.add_argument('--end-min', dest='end_min', type=float, default=None)
     ap.add_argument('--warmup-steps', dest='warmup_steps', type=int, default=60)
@@ -60,22 +66,29 @@ def main(argv=None) -> int:
                        forecast_every=a.forecast_every, warmup_steps=a.warmup_steps,
                        incidents=incidents, origin=a.origin if exp == 'route' else '',
                        destination=a.destination if exp == 'route' else '')
-    names = list(VARIANTS[exp](base))
+    try:
+        grid = (a.grid_policy, parse_grid(a.grid)) if a.grid else None
+    except ValueError as e:
+        print(f'error: --grid: {e}', file=sys.stderr)
+        return 2
+    named = list(VARIANTS[exp](base))
+    names = named
     if a.variants:
         names = [n for n in a.variants.split(',') if n]
-        unknown = [n for n in names if n not in VARIANTS[exp](base)]
+        unknown = [n for n in names if n not in named]
         if unknown:
-            print(f'error: unknown variants {unknown}; known: {list(VARIANTS[exp](base))}',
-                  file=sys.stderr)
+            print(f'error: unknown variants {unknown}; known: {named}', file=sys.stderr)
             return 2
-    if exp == 'route' and set(names) != {'picol', 'predictor_only'}:
+    if grid:
+        names = (names if a.variants else []) + list(grid_variants(exp, base, *grid))
+    if exp == 'route' and set(names) != {'picol', 'predictor_only'}:  # (no grid for route)
         print('error: route needs both variants', file=sys.stderr)
         return 2
     out = (a.out or Path('runs') / f'exp-{exp}').resolve()
     out.mkdir(parents=True, exist_ok=True)
     seeds = list(range(a.first_seed, a.first_seed + a.seeds))
     net = load_network(base.scenario)
-    results = run_all(exp, base, seeds, names, out, a.graph, a.workers, a.reuse)
+    results = run_all(exp, base, seeds, names, out, a.graph, a.workers, a.reuse, grid)
     if exp == 'network':
         text = report_network(net, results, out, base)
     elif exp == 'link':

@@ -3,6 +3,7 @@ graph in lockstep (the installed ``flatbush`` graph of ttcx_bringup, run by its 
 process); either way every run leaves a ``trace.npz``."""
 
 from dataclasses import replace
+import itertools
 import multiprocessing
 from pathlib import Path
 import subprocess
@@ -36,6 +37,13 @@ def network_variants(base: EpisodeSpec) -> Dict[str, EpisodeSpec]:
         # the network volume per step) and light forgetting for changing traffic
         'picol_tuned': replace(base, policy='picol', task='network', epsilon=0.0, gamma=20.0,
                                forget=0.01),
+        # beyond the paper (issue 16): PiCOL on the expected next-step state, without and with
+        # a bonus for stale links; their parameters were chosen on seeds 100-104
+        # (docs/results.md), not on the seeds they are reported on
+        'lookahead': replace(base, policy='lookahead', task='network', epsilon=0.0, gamma=20.0,
+                             forget=0.05),
+        'lookahead_bonus': replace(base, policy='lookahead', task='network', epsilon=0.0,
+                                   gamma=20.0, forget=0.05, bonus=0.5),
         'greedy': replace(base, policy='greedy', task='network'),
         'static': replace(base, policy='static'),
         'round_robin': replace(base, policy='round_robin'),
@@ -60,6 +68,44 @@ def link_variants(base: EpisodeSpec) -> Dict[str, EpisodeSpec]:
 
 
 VARIANTS = {'network': network_variants, 'route': route_variants, 'link': link_variants}
+GRID_KEYS = ('gamma', 'epsilon', 'forget', 'bonus')  # what --grid may vary
+
+
+def parse_grid(text: str) -> Dict[str, List[float]]:
+    """``"gamma=5,20 bonus=0,0.5"`` -> {'gamma': [5.0, 20.0], 'bonus': [0.0, 0.5]}."""
+    grid = {}
+    for item in text.split():
+        key, _, values = item.partition('=')
+        if key not in GRID_KEYS:
+            raise ValueError(f'grid key {key!r}: expected one of {", ".join(GRID_KEYS)}')
+        try:
+            grid[key] = [float(v) for v in values.split(',') if v]
+        except ValueError:
+            raise ValueError(f'grid {key}: {values!r} is not a list of numbers') from None
+        if not grid[key]:
+            raise ValueError(f'grid {key}: no value')
+    return grid
+
+
+def grid_variants(experiment: str, base: EpisodeSpec, policy: str,
+                  grid: Dict[str, List[float]]) -> Dict[str, EpisodeSpec]:
+    """One variant per point of ``grid`` for ``policy`` on the experiment's task, named like
+    ``lookahead[bonus=0.5,gamma=20]``."""
+    keys = sorted(grid)
+    out = {}
+    for values in itertools.product(*(grid[k] for k in keys)):
+        over = dict(zip(keys, values))
+        name = f'{policy}[' + ','.join(f'{k}={v:g}' for k, v in over.items()) + ']'
+        out[name] = replace(base, policy=policy, task=experiment, **over)
+    return out
+
+
+def variants_for(experiment: str, base: EpisodeSpec, grid=None) -> Dict[str, EpisodeSpec]:
+    """The experiment's named variants, plus a grid's (``(policy, grid)`` or None)."""
+    out = dict(VARIANTS[experiment](base))
+    if grid:
+        out.update(grid_variants(experiment, base, *grid))
+    return out
 
 
 # -- running ---------------------------------------------------------------------------------
@@ -70,7 +116,7 @@ def graph_args(spec: EpisodeSpec, incidents_file: str) -> List[str]:
             'end_min': float(spec.end_min), 'model': spec.model,
             'forecast_every': spec.forecast_every, 'blind_after': spec.blind_after,
             'policy': spec.policy, 'task': spec.task, 'epsilon': float(spec.epsilon),
-            'gamma': float(spec.gamma), 'forget': float(spec.forget),
+            'gamma': float(spec.gamma), 'forget': float(spec.forget), 'bonus': float(spec.bonus),
             'warmup_steps': spec.warmup_steps, 'origin': spec.origin,
             'destination': spec.destination, 'incidents_file': incidents_file}
     out = []
@@ -103,8 +149,8 @@ def run_in_graph(spec: EpisodeSpec, folder: Path, timeout_s: float = 1800.0) -> 
 
 def _run_seed(job) -> Dict[str, Dict]:
     """Every variant of one seed: :return: {variant: trace}."""
-    experiment, base, names, out, graph, reuse = job
-    variants = {k: v for k, v in VARIANTS[experiment](base).items() if k in names}
+    experiment, base, names, out, graph, reuse, grid = job
+    variants = {k: v for k, v in variants_for(experiment, base, grid).items() if k in names}
     day = None
     traces = {}
     for name, spec in variants.items():
@@ -128,8 +174,9 @@ def _run_seed(job) -> Dict[str, Dict]:
 
 def run_all(experiment: str, base: EpisodeSpec, seeds: Sequence[int], names: Sequence[str],
             out: Path, graph: bool = False, workers: int = 1,
-            reuse: bool = False) -> Dict[int, Dict[str, Dict]]:
-    jobs = [(experiment, replace(base, seed=s), names, out, graph, reuse) for s in seeds]
+            reuse: bool = False, grid=None) -> Dict[int, Dict[str, Dict]]:
+    jobs = [(experiment, replace(base, seed=s), names, out, graph, reuse, grid)
+            for s in seeds]
     try:
         from tqdm import tqdm
     except ImportError:  # pragma: no cover
