@@ -7,7 +7,10 @@ over the hour's steps; s the true volumes, a the joint action, s^c = s * a, s^f 
 - ObsMAE = mean ||s^c - s||_1 (volume the cameras missed), ObsMAPE = mean ||s^c - s||_1 / ||s||_1
   (1 - ObsMAPE is the captured share);
 - FusionMAE = mean ||s^f - s||_1, FusionMAPE = mean ||s^f - s||_1 / ||s||_1
-  (links with no estimate yet count as 0).
+  (links with no estimate yet count as 0);
+- FusionMAPE on 5-minute means: the same on the means of s^f and s over each 5-step block of
+  the hour (what a traffic centre's 5-minute view shows; one minute's count of a link is mostly
+  Poisson noise, which no estimate of an unobserved link can predict).
 
 Beyond the hour: captured share against the oracle's (best joint action per step) and the best
 fixed joint action's, regret (:func:`regret`, normalised by sqrt(2 T K ln K)), FusionMAPE on
@@ -36,11 +39,16 @@ def hourly_rows(trace: Dict[str, np.ndarray]) -> List[Dict]:
         ok = total > 0
         missed = (s * ~a).sum(axis=1)  # ||s^c - s||_1
         ferr = np.abs(np.nan_to_num(f, nan=0.0) - s).sum(axis=1)  # ||s^f - s||_1
+        k = max(1, min(5, len(s)))  # an hour shorter than a block (long steps): one block
+        s5, f5 = block_mean(s, k), block_mean(np.nan_to_num(f, nan=0.0), k)
+        tot5 = s5.sum(axis=1)
+        ferr5 = np.abs(f5 - s5).sum(axis=1)[tot5 > 0] / tot5[tot5 > 0]
         rows.append({
             'hour': float(trace['start_s']) / 3600 + h0 * step_s / 3600,
             'steps': int(len(s)),
             'obs_mae': _mean(missed), 'obs_mape': _mean(missed[ok] / total[ok]),
             'fusion_mae': _mean(ferr), 'fusion_mape': _mean(ferr[ok] / total[ok]),
+            'fusion_mape_5min': _mean(ferr5),
             'network_volume': float(total.mean())})
     return rows
 

@@ -2,6 +2,7 @@
 
 import json
 
+import numpy as np
 import pytest
 
 from ttcx_sim_bridge.monitor import RunSummary
@@ -56,3 +57,14 @@ def test_a_respawned_monitor_resumes_only_its_own_runs_state(tmp_path):
     path.write_bytes(b'garbage')
     assert fresh.load_state(path, 'run-1').startswith('unreadable')
     assert fresh.load_state(tmp_path / 'none.pkl', 'run-1') == 'no saved state'
+
+
+def test_fusion_error_on_five_minute_means_averages_the_minute_noise_out():
+    s = RunSummary(link_ids=['a'], step_s=60.0)
+    truth = [50.0, 150.0, 50.0, 150.0, 100.0] * 2  # minute noise around a 100 veh/h mean
+    for step, v in enumerate(truth):
+        s.add_truth(step, [v], time_s=60.0 * (step + 1))
+        s.add_fused(step, [100.0], [False])
+    (row,) = s.hourly()
+    assert row['fusion_mape'] == pytest.approx(np.mean([abs(100 - v) / v for v in truth]))
+    assert row['fusion_mape_5min'] == pytest.approx(0.0)  # each 5-minute mean is 100

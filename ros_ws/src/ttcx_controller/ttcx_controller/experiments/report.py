@@ -63,7 +63,7 @@ def report_network(net, results, out: Path, base: EpisodeSpec) -> str:
         for hi, h in enumerate(hours):
             vals = {k: ms([m['hourly'][hi][k] for m in per[n]])
                     for k in ('obs_mape', 'obs_mae', 'fusion_mape', 'fusion_mae',
-                              'network_volume')}
+                              'fusion_mape_5min', 'network_volume')}
             csv_rows.append([n, h] + [x for k in vals for x in vals[k]])
     fixed = ms([m['best_fixed'] for m in per[names[0]]])
     lines += ['', f'References (truth in hindsight): the oracle (best joint action every step) '
@@ -72,23 +72,30 @@ def report_network(net, results, out: Path, base: EpisodeSpec) -> str:
     worst = {n: max(ms([m['hourly'][hi]['obs_mape'] for m in per[n]])[0]
                     for hi in range(h0, len(hours))) if len(hours) > h0 else math.nan
              for n in names}
+    worst5 = {n: max(ms([m['hourly'][hi]['fusion_mape_5min'] for m in per[n]])[0]
+                     for hi in range(h0, len(hours))) if len(hours) > h0 else math.nan
+              for n in names}
     lines += ['', 'Worst hour after the warm-up, mean ObsMAPE: ' + ', '.join(
-        f'{n} {100 * v:.1f} %' for n, v in worst.items()) + '.']
+        f'{n} {100 * v:.1f} %' for n, v in worst.items()) + '.',
+        '', 'Worst hour after the warm-up, mean FusionMAPE on 5-minute means: ' + ', '.join(
+            f'{n} {100 * v:.1f} %' for n, v in worst5.items()) + '.']
     lines += ['', '## Per hour (mean ± std over seeds)', '']
     for n in names:
-        lines += [f'### {n}', '', '| hour | ObsMAPE % | ObsMAE veh/h | FusionMAPE % | '
-                  'FusionMAE veh/h | network volume veh/h |', '|---|---|---|---|---|---|']
+        lines += [f'### {n}', '', '| hour | ObsMAPE % | ObsMAE veh/h | FusionMAPE % (minute) | '
+                  'FusionMAPE % (5-min means) | FusionMAE veh/h | network volume veh/h |',
+                  '|---|---|---|---|---|---|---|']
         for hi, h in enumerate(hours):
             v = {k: ms([m['hourly'][hi][k] for m in per[n]])
-                 for k in ('obs_mape', 'obs_mae', 'fusion_mape', 'fusion_mae',
-                           'network_volume')}
+                 for k in ('obs_mape', 'obs_mae', 'fusion_mape', 'fusion_mape_5min',
+                           'fusion_mae', 'network_volume')}
             lines.append(f'| {h:.0f} | {fmt(*v["obs_mape"], 100)} | {fmt(*v["obs_mae"], 1, 0)}'
-                         f' | {fmt(*v["fusion_mape"], 100)} | {fmt(*v["fusion_mae"], 1, 0)} | '
-                         f'{fmt(*v["network_volume"], 1, 0)} |')
+                         f' | {fmt(*v["fusion_mape"], 100)} | {fmt(*v["fusion_mape_5min"], 100)}'
+                         f' | {fmt(*v["fusion_mae"], 1, 0)} | {fmt(*v["network_volume"], 1, 0)} |')
         lines.append('')
     _write_csv(out / 'results.csv', ['policy', 'hour', 'obs_mape', 'obs_mape_std', 'obs_mae',
                                      'obs_mae_std', 'fusion_mape', 'fusion_mape_std',
-                                     'fusion_mae', 'fusion_mae_std', 'network_volume',
+                                     'fusion_mae', 'fusion_mae_std', 'fusion_mape_5min',
+                                     'fusion_mape_5min_std', 'network_volume',
                                      'network_volume_std'], csv_rows)
     _plot_network(per, hours, out / 'network_hourly.png')
     return '\n'.join(lines)
@@ -103,22 +110,24 @@ def _plt():
 
 def _plot_network(per, hours, path: Path):
     plt = _plt()
-    fig, ax = plt.subplots(3, 1, figsize=(11, 10), sharex=True)
+    fig, ax = plt.subplots(4, 1, figsize=(11, 12), sharex=True)
     x = np.array(hours) + 0.5
     names = list(per)
     w = 0.8 / len(names)
     for i, n in enumerate(names):
-        for a, key in ((ax[0], 'obs_mape'), (ax[1], 'fusion_mape')):
+        for a, key in ((ax[0], 'obs_mape'), (ax[1], 'fusion_mape'),
+                       (ax[2], 'fusion_mape_5min')):
             m = [ms([p['hourly'][hi][key] for p in per[n]]) for hi in range(len(hours))]
             a.bar(x - 0.4 + (i + 0.5) * w, [100 * v[0] for v in m], w,
                   yerr=[100 * v[1] for v in m], label=n, capsize=1)
     vol = [ms([p['hourly'][hi]['network_volume'] for p in per[names[0]]])
            for hi in range(len(hours))]
-    ax[2].bar(x, [v[0] for v in vol], 0.8, yerr=[v[1] for v in vol], color='tab:gray')
+    ax[3].bar(x, [v[0] for v in vol], 0.8, yerr=[v[1] for v in vol], color='tab:gray')
     ax[0].set_ylabel('ObsMAPE % (volume missed)')
-    ax[1].set_ylabel('FusionMAPE %')
-    ax[2].set_ylabel('network volume veh/h')
-    ax[2].set_xlabel('hour of day')
+    ax[1].set_ylabel('FusionMAPE % (minute)')
+    ax[2].set_ylabel('FusionMAPE % (5-min means)')
+    ax[3].set_ylabel('network volume veh/h')
+    ax[3].set_xlabel('hour of day')
     ax[0].legend(ncol=len(names), fontsize=7, loc='lower center', bbox_to_anchor=(0.5, 1.0))
     fig.suptitle('Network level: hourly ObsMAPE and FusionMAPE (mean ± std over seeds)',
                  y=0.995)
