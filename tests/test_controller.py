@@ -1,4 +1,4 @@
-"""PiCOL through the node graph: the same seed gives the same run in-process and over DDS in
+"""PiCOL and LookAhead through the node graph: the same seed gives the same run in-process and over DDS in
 lockstep; the controller node refuses bad input, keeps running, persists and resumes its policy;
 the route planner re-plans a trip."""
 
@@ -24,7 +24,10 @@ LAUNCH = FLATBUSH
 def test_in_process_and_graph_runs_of_one_seed_are_the_same(spawn, ros_env, tmp_path, variant):
     from ttcx_controller.episode import EpisodeSpec, incidents_arg, run
     from ttcx_controller.experiments.run import graph_args
-    spec = EpisodeSpec(seed=2, begin_min=420.0, end_min=440.0, warmup_steps=8)
+    # network: the look-ahead policy (a PiCOL subclass that also reads the fused state's
+    # observed statuses and keeps per-link state); route: the paper's PiCOL
+    spec = EpisodeSpec(seed=2, begin_min=420.0, end_min=440.0, warmup_steps=8,
+                       policy='lookahead', gamma=20.0, forget=0.05, bonus=0.5)
     if variant == 'route':  # route loss with exploration, a closure, the trip planner
         spec = EpisodeSpec(seed=5, begin_min=420.0, end_min=440.0, warmup_steps=8,
                            task='route', epsilon=0.3, origin='12', destination='8',
