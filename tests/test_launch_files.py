@@ -42,6 +42,8 @@ def dry_run(graph: str, given: dict, run_dir: Path, env) -> dict:
     assert r.returncode == 0, r.stdout + r.stderr
     out = {}
     for line in r.stdout.splitlines():
+        if '__node:=' not in line:  # a notice, e.g. a user's scenario's args
+            continue
         words = shlex.split(line)
         name = next(w.split(':=')[1] for w in words if w.startswith('__node:='))
         exe = Path(words[0])
@@ -81,6 +83,22 @@ def test_a_generated_launch_file_starts_the_nodes_and_parameters_the_launcher_re
     assert list(got) == list(want)  # the same nodes, in the same order
     for name in want:
         assert got[name] == want[name], name
+
+
+def test_a_generated_launch_file_gives_a_users_scenario_what_the_launcher_gives(ros_env,
+                                                                              tmp_path):
+    """cameras_from and user_scenario_args: the cameras come from the user's .sumocfg, and the
+    shipped forecaster (for Flatbush) is replaced by persistence, in both launchers."""
+    from ttcx_sim_bridge.grid import make_grid
+    cfg = make_grid(3, tmp_path / 'city', period=2.0, end_s=600.0)
+    given = {'scenario': str(cfg), 'auto_cameras': '2'}
+    want = dry_run('flatbush', given, tmp_path / 'launcher', ros_env)
+    got = launched('flatbush', given, tmp_path / 'launcher')
+    assert list(got) == list(want)
+    for name in want:
+        assert got[name] == want[name], name
+    assert len([n for n in got if n.startswith('controller_')]) == 2
+    assert got['predictor'][3][1]['model_path'] == ('str', '')  # persistence: no model for it
 
 
 def test_a_generated_launch_file_refuses_what_the_launcher_refuses(ros_env, tmp_path):

@@ -169,7 +169,8 @@ def _params(values):
 
 
 def _cameras_from(a):
-    """The camera ids the graph's cameras_from gives for these args."""
+    """(camera ids, shipped scenario?) that the graph's cameras_from gives for these
+    args."""
     pkg, name = 'ttcx_sim_bridge', 'scenario_cameras'
     exe = os.path.join(get_package_prefix(pkg), 'lib', pkg, name)
     args = [
@@ -181,14 +182,20 @@ def _cameras_from(a):
     r = subprocess.run([exe] + [str(x) for x in args], capture_output=True, text=True)
     if r.returncode != 0:
         raise RuntimeError(f'{exe}: {r.stderr.strip()}')
-    return [str(c) for c in json.loads(r.stdout.strip().splitlines()[-1])['cameras']]
+    answer = json.loads(r.stdout.strip().splitlines()[-1])
+    return [str(c) for c in answer['cameras']], bool(answer.get('shipped', True))
 
 
 def _nodes(context):
     a = _args(context)
     cameras = [c.strip() for c in context.launch_configurations['cameras'].split(',')
                if c.strip()]
-    cameras = cameras or _cameras_from(a)
+    found, shipped = _cameras_from(a)
+    cameras = cameras or found
+    if not shipped:  # a user's scenario (cameras_from.user_scenario_args)
+        for k, v in {'model': ''}.items():
+            if a[k] == DEFAULTS[k]:
+                a[k] = v
     a['camera_ids'] = cameras
     nodes = []
     nodes.append(Node(
