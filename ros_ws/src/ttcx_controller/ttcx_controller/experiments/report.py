@@ -225,14 +225,16 @@ def report_route(net, results, out: Path, base: EpisodeSpec, departures) -> str:
              + (f'; full closure of {clos.link_id} at minute {clos.start_s / 60:.0f}'
                 if clos else ''), '',
              '| method | correct route at nodes after the closure | ETA error vs true-time '
-             'plan | trips that arrived in the window | their trip time s | re-plan lag, steps '
-             'after the closure is seen |', '|---|---|---|---|---|---|']
+             'plan | ETA error vs the realised trip | trips that arrived in the window | their '
+             'trip time s | re-plan lag, steps after the closure is seen |',
+             '|---|---|---|---|---|---|---|']
     for n in names:
         lag = [per[s][n].get('replan_lag') for s in per]
         lag_txt = ('not on the route before the closure' if all(x is None for x in lag)
                    else fmt(*ms([x for x in lag if x is not None]), 1, 1))
         lines.append(f'| {n} | {fmt(*ms([per[s][n]["correct_after"] for s in per]), 100)} % | '
                      f'{fmt(*ms([per[s][n]["eta_err"] for s in per]), 100, 2)} % | '
+                     f'{fmt(*ms([per[s][n]["eta_err_realised"] for s in per]), 100, 2)} % | '
                      f'{fmt(*ms([per[s][n]["arrived"] for s in per]), 100)} % | '
                      f'{fmt(*ms([per[s][n]["travel_s"] for s in per]), 1, 1)} | {lag_txt} |')
     seed0 = next(iter(per))

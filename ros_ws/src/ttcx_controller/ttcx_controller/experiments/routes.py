@@ -1,6 +1,8 @@
 """Route-level metrics of the route experiment: trips from an origin to a destination re-planned
 at every node on a run's travel times (the controller's route planner), against the plan on the
-true travel times; the re-planning lag after a closure."""
+true travel times and against the trip the vehicle then made (its realised travel time from each
+node, moving with the true travel times of the steps it drives through); the re-planning lag
+after a closure."""
 
 import math
 from typing import Dict, Sequence
@@ -29,8 +31,12 @@ def route_metrics(net, traces: Dict[str, Dict], base: EpisodeSpec, departures) -
     closure = base.incidents[0] if base.incidents else None
     for name, est in sources.items():
         trips = trips_for(net, truth_tr, est, base.origin, base.destination, departures)
-        legs = []
+        legs, realised = [], []
         for trip in trips:
+            for row in trip.table():  # the ETA against the time the vehicle then took
+                if trip.done and not row['waited'] and row['actual_s'] > 0 and \
+                        math.isfinite(row['eta_s']):
+                    realised.append(abs(row['eta_s'] - row['actual_s']) / row['actual_s'])
             for leg in trip.legs:
                 j = min(leg.step, len(ends) - 1)
                 ideal = planner.plan(leg.node, base.destination, truth_tr['truth_tt'][j])
@@ -43,6 +49,7 @@ def route_metrics(net, traces: Dict[str, Dict], base: EpisodeSpec, departures) -
                      'correct_after': float(np.mean([x['correct'] for x in after]))
                      if after else math.nan,
                      'eta_err': float(np.nanmean([x['eta_err'] for x in legs])),
+                     'eta_err_realised': float(np.mean(realised)) if realised else math.nan,
                      'arrived': float(np.mean([t.done for t in trips])),
                      'travel_s': float(np.mean([t.arrived_s - t.start_s for t in trips
                                                 if t.done])) if any(t.done for t in trips)
