@@ -4,6 +4,7 @@ draws a fused state, how large a network still draws, and the screenshot of a re
 
     ./ttcx run python scripts/bench_dashboard.py day [--minutes 1440] [--screenshot PNG]
     ./ttcx run python scripts/bench_dashboard.py grid --n 10 20 30
+    ./ttcx run python scripts/bench_dashboard.py scenario sumo-scenarios/bologna/acosta/run.sumocfg
 
 ``day``: graphs/flatbush.yaml in lockstep (the demo's settings; the route planner's trip 12 -> 8
 on, so the page shows a route) with a headless Chromium page open on the dashboard the whole
@@ -15,6 +16,10 @@ draws at most one push per ``push_period_s``, so it skips steps when the day run
 
 ``grid``: an N x N grid from ttcx_sim_bridge.grid, served by the pure server, opened in the
 browser: links drawn, the time to draw the network, the time to apply one state to it.
+
+``scenario``: the same for a real SUMO scenario's network, loaded by the bridge's own loader
+(``load_scenario``, what ``scenario:=...sumocfg`` does; ``--auto-cameras`` as the graph's
+``auto_cameras``), and the ``--grid`` sizes in the same run, then the load average.
 """
 
 import argparse
@@ -102,44 +107,82 @@ def day(args) -> int:
     return 0 if code == 0 else 1
 
 
-def grid(args) -> int:
-    from ttcx_dashboard.browser import Browser
+def draw(b, net, label: str) -> dict:
+    """Serve one network by the pure server, open it in the browser ``b``: links drawn, the
+    time to draw the network, the median time to apply one state to it (5 states)."""
     from ttcx_dashboard.server import DashboardServer
     from ttcx_dashboard.state import DashboardState
+    st = DashboardState()
+    st.set_network(net)
+    k = len(net.links)
+    srv = DashboardServer(st, port=0, push_period_s=0.05).start()
+    try:
+        t = time.monotonic()
+        b.open(srv.url)
+        b.wait_for('window.ttcx.drawnLinks', 300)
+        loaded = time.monotonic() - t
+        draw_ms = b.evaluate('window.ttcx.drawMs')
+        times = []
+        for step in range(5):
+            st.on_fused(step, [float((i * 37 + step) % 3000) for i in range(k)],
+                        [5.0] * k, [(i + step) % 4 for i in range(k)], False)
+            t = time.time()
+            drawn = b.wait_for(f'window.ttcx.rendered[{step}]', 120) / 1000.0
+            times.append(1000 * (drawn - t))
+        row = {'network': label, 'nodes': len(net.nodes), 'links': k,
+               'cameras': len(net.cameras), 'coordinates': st.network()['coordinates'],
+               'drawn': b.evaluate('window.ttcx.drawnLinks'),
+               'page_load_to_drawn_s': round(loaded, 2),
+               'network_draw_ms': round(draw_ms, 1),
+               'state_push_to_drawn_ms_median': round(statistics.median(times), 1)}
+        print(json.dumps(row), flush=True)
+        return row
+    finally:
+        srv.stop()
+
+
+def grid_net(n: int, tmp: Path):
     from ttcx_sim_bridge.grid import make_grid
     from ttcx_sim_bridge.sumo_import import network_from_sumocfg
+    folder = tmp / f'grid{n}'
+    cfg = make_grid(n, folder, end_s=120.0, period=10.0)
+    return network_from_sumocfg(cfg, cameras_file=folder / 'cameras.yaml')
+
+
+def grid(args) -> int:
+    from ttcx_dashboard.browser import Browser
     rows = []
     with tempfile.TemporaryDirectory() as tmp, Browser() as b:
         for n in args.n:
-            folder = Path(tmp) / f'grid{n}'
-            cfg = make_grid(n, folder, end_s=120.0, period=10.0)
-            net = network_from_sumocfg(cfg, cameras_file=folder / 'cameras.yaml')
-            st = DashboardState()
-            st.set_network(net)
-            k = len(net.links)
-            srv = DashboardServer(st, port=0, push_period_s=0.05).start()
-            try:
-                t = time.monotonic()
-                b.open(srv.url)
-                b.wait_for('window.ttcx.drawnLinks', 300)
-                loaded = time.monotonic() - t
-                draw_ms = b.evaluate('window.ttcx.drawMs')
-                times = []
-                for step in range(5):
-                    st.on_fused(step, [float((i * 37 + step) % 3000) for i in range(k)],
-                                [5.0] * k, [(i + step) % 4 for i in range(k)], False)
-                    t = time.time()
-                    drawn = b.wait_for(f'window.ttcx.rendered[{step}]', 120) / 1000.0
-                    times.append(1000 * (drawn - t))
-                rows.append({'n': n, 'nodes': len(net.nodes), 'links': k,
-                             'cameras': len(net.cameras),
-                             'drawn': b.evaluate('window.ttcx.drawnLinks'),
-                             'page_load_to_drawn_s': round(loaded, 2),
-                             'network_draw_ms': round(draw_ms, 1),
-                             'state_push_to_drawn_ms_median': round(statistics.median(times), 1)})
-                print(json.dumps(rows[-1]), flush=True)
-            finally:
-                srv.stop()
+            rows.append(dict(draw(b, grid_net(n, Path(tmp)), f'grid {n}x{n}'), n=n))
+    return 0 if all(r['drawn'] == r['links'] for r in rows) else 1
+
+
+def scenario(args) -> int:
+    """Real SUMO scenarios, loaded by the bridge's own loader (``scenario=...sumocfg``), drawn
+    beside N x N grids in the same run."""
+    from ttcx_dashboard.browser import Browser
+    from ttcx_sim_bridge.sumo_import import load_scenario
+    from ttcx_core.network import NetworkError
+    nets = []
+    for cfg in args.sumocfg:
+        if not cfg.endswith('.sumocfg') or not Path(cfg).is_file():
+            print(f'bench_dashboard: {cfg}: not a .sumocfg file (docs/dashboard.md says how to '
+                  'get the Bologna scenario)', file=sys.stderr)
+            return 2
+        try:
+            net, _, _ = load_scenario(cfg, auto_cameras=args.auto_cameras)
+        except NetworkError as e:
+            print(f'bench_dashboard: {cfg}: {e}', file=sys.stderr)
+            return 2
+        nets.append((net, cfg))
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp, Browser() as b:
+        for net, cfg in nets:
+            rows.append(draw(b, net, cfg))
+        for n in args.grid:
+            rows.append(draw(b, grid_net(n, Path(tmp)), f'grid {n}x{n}'))
+    print(json.dumps({'load_average': os.getloadavg()}), flush=True)
     return 0 if all(r['drawn'] == r['links'] for r in rows) else 1
 
 
@@ -154,8 +197,14 @@ def main(argv=None) -> int:
     d.add_argument('--shot-at', type=float, default=0.6, help='share of the run [0-1]')
     g = sub.add_parser('grid', help='N x N grids drawn')
     g.add_argument('--n', type=int, nargs='+', default=[10])
+    c = sub.add_parser('scenario', help="real SUMO scenarios' networks drawn (beside grids)")
+    c.add_argument('sumocfg', nargs='+', help='a .sumocfg (e.g. bologna/acosta/run.sumocfg)')
+    c.add_argument('--auto-cameras', type=int, default=12,
+                   help="cameras placed as the bridge's auto_cameras does (default 12)")
+    c.add_argument('--grid', type=int, nargs='*', default=[10],
+                   help='N x N grids drawn in the same run (default 10)')
     a = ap.parse_args(argv)
-    return day(a) if a.what == 'day' else grid(a)
+    return {'day': day, 'grid': grid, 'scenario': scenario}[a.what](a)
 
 
 if __name__ == '__main__':

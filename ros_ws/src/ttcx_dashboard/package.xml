@@ -14,6 +14,7 @@
   <exec_depend>ttcx_msgs</exec_depend>
   <exec_depend>ttcx_core</exec_depend>
   <!-- the server is the standard library's http.server; the page is plain JavaScript and SVG -->
+  <!-- optional Foxglove live connection: foxglove-sdk from PyPI (requirements/stack.txt) -->
 
   <test_depend>python3-pytest</test_depend>
 

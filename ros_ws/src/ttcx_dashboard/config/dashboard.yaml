@@ -7,3 +7,4 @@ dashboard:
     stale_after_s: 10.0      # no message for this long: the page says so [s]
     service_timeout_s: 5.0   # operator action: wait this long for the service [s]
     wait_log_period_s: 5.0   # while no network arrived: log that it waits this often [s]
+    foxglove_port: -1        # Foxglove WebSocket server (read-only, on host); -1 = off, 0 = any free port

@@ -1,6 +1,7 @@
 """The dashboard alone on a full ROS 2 install (the graphs start it themselves).
 
     ros2 launch ttcx_dashboard dashboard.launch.py port:=8765 token_file:=/etc/ttcx/token
+    ros2 launch ttcx_dashboard dashboard.launch.py foxglove_port:=8766   # + the Foxglove app
 """
 
 import os
@@ -22,11 +23,15 @@ def generate_launch_description():
         DeclareLaunchArgument('port', default_value='8765', description='TCP port'),
         DeclareLaunchArgument('token_file', default_value='',
                               description="operator's token file; empty = read-only"),
+        DeclareLaunchArgument('foxglove_port', default_value='-1',
+                              description='Foxglove WebSocket server port; -1 = off'),
         Node(package='ttcx_dashboard', executable='dashboard', name='dashboard',
              output='screen',
              parameters=[params_file,
                          {'host': ParameterValue(LaunchConfiguration('host'), value_type=str),
                           'port': ParameterValue(LaunchConfiguration('port'), value_type=int),
                           'token_file': ParameterValue(LaunchConfiguration('token_file'),
-                                                       value_type=str)}]),
+                                                       value_type=str),
+                          'foxglove_port': ParameterValue(LaunchConfiguration('foxglove_port'),
+                                                          value_type=int)}]),
     ])

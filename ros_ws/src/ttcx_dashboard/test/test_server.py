@@ -175,6 +175,43 @@ def test_server_sent_events_push_the_network_then_each_change(served):
     assert events[-1][1]['fused_step'] == 7 and 'network' not in events[-1][1]
 
 
+def test_a_new_fused_state_is_pushed_at_once_not_after_the_push_period():
+    """Other changes wait for the push period (here 10 min); a new fused state does not."""
+    st = DashboardState()
+    st.set_network(NET)
+    srv = DashboardServer(st, port=0, push_period_s=600.0).start()
+    try:
+        c = http.client.HTTPConnection(srv.host, srv.port, timeout=60)
+        c.request('GET', '/api/events')
+        r = c.getresponse()
+        states = []
+
+        def read():
+            for raw in r:
+                line = raw.decode()
+                if line.startswith('data: ') and '"fused_step"' in line:
+                    states.append(json.loads(line[6:]))
+                    if len(states) >= 2:
+                        return
+
+        t = threading.Thread(target=read, daemon=True)
+        t.start()
+        while not states and t.is_alive():
+            t.join(0.05)
+        cam = NET.cameras[0]
+        o = cam.orientations[1]
+        st.on_camera_state(cam.camera_id, 1, o.index, list(o.link_ids), [], 2.0)  # waits
+        n = len(NET.links)
+        st.on_fused(3, [1.0] * n, [2.0] * n, [0] * n, False)
+        t.join(60)  # far below the 600 s period
+        c.close()
+        assert len(states) == 2, 'the fused state waited for the push period'
+        assert states[1]['fused_step'] == 3
+        assert states[1]['cameras'][cam.camera_id]['state'] == 'SLEWING'  # it went along
+    finally:
+        srv.stop()
+
+
 BAD = [  # (path, body, token, content type, status)
     ('/api/tilt', {'camera_id': '1', 'orientation': 1}, None, 'application/json', 401),
     ('/api/tilt', {'camera_id': '1', 'orientation': 1}, 'wrong-token-123', 'application/json',

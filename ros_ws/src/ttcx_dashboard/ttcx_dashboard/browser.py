@@ -45,9 +45,11 @@ class BrowserError(RuntimeError):
 
 
 class _WebSocket:
-    """A WebSocket client: text frames out (masked), frames in (fragmented ones joined)."""
+    """A WebSocket client: text frames out (masked), frames in (fragmented ones joined; pings
+    answered). ``protocol``: the subprotocol asked for (``Sec-WebSocket-Protocol``, e.g.
+    ``foxglove.websocket.v1``); the server's choice is :attr:`protocol` after the handshake."""
 
-    def __init__(self, url: str, timeout: float = 30.0):
+    def __init__(self, url: str, timeout: float = 30.0, protocol: Optional[str] = None):
         m = re.match(r'ws://([^:/]+):(\d+)(/.*)', url)
         if not m:
             raise BrowserError(f'not a ws:// URL: {url}')
@@ -56,7 +58,8 @@ class _WebSocket:
         key = base64.b64encode(os.urandom(16)).decode()
         self.sock.sendall((f'GET {path} HTTP/1.1\r\nHost: {host}:{port}\r\nUpgrade: websocket\r\n'
                            f'Connection: Upgrade\r\nSec-WebSocket-Key: {key}\r\n'
-                           'Sec-WebSocket-Version: 13\r\n\r\n').encode())
+                           + (f'Sec-WebSocket-Protocol: {protocol}\r\n' if protocol else '')
+                           + 'Sec-WebSocket-Version: 13\r\n\r\n').encode())
         head = b''
         while b'\r\n\r\n' not in head:
             chunk = self.sock.recv(4096)
@@ -66,6 +69,8 @@ class _WebSocket:
         head, self.buf = head.split(b'\r\n\r\n', 1)
         if b' 101 ' not in head.split(b'\r\n', 1)[0]:
             raise BrowserError(f'DevTools refused the WebSocket: {head[:200]!r}')
+        m = re.search(rb'(?im)^sec-websocket-protocol:\s*(\S+)', head)
+        self.protocol = m.group(1).decode() if m else None
         self.lock = threading.Lock()
 
     def _read(self, n: int) -> bytes:
@@ -78,9 +83,11 @@ class _WebSocket:
         return out
 
     def send(self, text: str):
-        data = text.encode()
+        self._send_frame(0x1, text.encode())
+
+    def _send_frame(self, op: int, data: bytes):
         n = len(data)
-        head = bytes([0x81])
+        head = bytes([0x80 | op])
         if n < 126:
             head += bytes([0x80 | n])
         elif n < 1 << 16:
@@ -94,7 +101,11 @@ class _WebSocket:
             self.sock.sendall(head + mask + masked)
 
     def recv(self) -> str:
-        parts = []
+        return self.recv_message()[1].decode('utf-8', 'replace')
+
+    def recv_message(self):
+        """The next whole message: (binary?, payload bytes)."""
+        parts, binary = [], False
         while True:
             b0, b1 = self._read(2)
             op, n = b0 & 0x0F, b1 & 0x7F
@@ -109,11 +120,14 @@ class _WebSocket:
             if op == 0x8:
                 raise BrowserError('DevTools closed the WebSocket')
             if op == 0x9:  # ping: answer, keep reading
+                self._send_frame(0xA, payload)
                 continue
             if op in (0x0, 0x1, 0x2):
+                if op:
+                    binary = op == 0x2
                 parts.append(payload)
                 if b0 & 0x80:
-                    return b''.join(parts).decode('utf-8', 'replace')
+                    return binary, b''.join(parts)
 
     def settimeout(self, t: Optional[float]):
         self.sock.settimeout(t)
@@ -123,6 +137,9 @@ class _WebSocket:
             self.sock.close()
         except OSError:
             pass
+
+
+WebSocketClient = _WebSocket  # for other users (the Foxglove test): the same small client
 
 
 class Browser:

@@ -6,7 +6,9 @@ changes nothing), feeds the pure :class:`~ttcx_dashboard.state.DashboardState`, 
 pure :class:`~ttcx_dashboard.server.DashboardServer` on its own threads. It prints its address
 at start. Until ``/ttcx/network`` arrives it waits, logs so every ``wait_log_period_s`` and the
 page says so. Operator actions (only with ``token_file``) call ``/ttcx/set_tilt`` and
-``/ttcx/inject_incident``, so the bridge's (or a real-camera adapter's) checks apply.
+``/ttcx/inject_incident``, so the bridge's (or a real-camera adapter's) checks apply. With
+``foxglove_port`` >= 0 it also serves the graph's main topics to the Foxglove app
+(:mod:`~ttcx_dashboard.foxglove_live`, read-only).
 """
 
 import math
@@ -26,6 +28,7 @@ from ttcx_msgs.msg import (CameraAction, CameraObservation, CameraState, Inciden
                            NetworkDescription, RouteRecommendation)
 from ttcx_msgs.srv import InjectIncident, SetTilt
 
+from .foxglove_live import FoxgloveLive, FoxgloveUnavailable
 from .server import ActionUnavailable, Actions, DashboardServer
 from .state import DashboardState
 
@@ -72,6 +75,7 @@ class ServiceActions(Actions):
         if res.accepted:
             self.node.state.add_closure(res.incident_id, link_id, max(start, sim or 0.0),
                                         duration_s)
+            self.node.closures_to_foxglove()
         return {'accepted': bool(res.accepted), 'message': res.message,
                 'incident_id': res.incident_id}
 
@@ -96,11 +100,16 @@ class Dashboard(Node):
             description='operator action: wait this long for the service [s]'))
         d('wait_log_period_s', 5.0, ParameterDescriptor(
             description='while no network arrived: log that it waits this often [s]'))
+        d('foxglove_port', -1, ParameterDescriptor(
+            description='Foxglove WebSocket server (read-only, on host) on this port; -1 = off, '
+                        '0 = any free port; a taken port falls back to a free one'))
         self.state = DashboardState(self.get_parameter('stale_after_s').value)
         self.net = None
+        self.fox = None
         self.health = NodeHealth(self, extra=lambda: {
             'url': self.server.url, 'network': self.net.name if self.net else '',
-            'refused_requests': self.server.refused})
+            'refused_requests': self.server.refused,
+            'foxglove': self.fox.url if self.fox else 'off'})
         for name in ('network', 'fused_state', 'ground_truth', 'observations',
                      'camera_actions', 'camera_states', 'route', 'diagnostics', 'clock'):
             self.health.input(name)
@@ -118,12 +127,29 @@ class Dashboard(Node):
             if p('token_file').value else 'read-only'
         # printed: the line a newcomer looks for (and tests wait for)
         print(f'TTC-X live view: {self.server.url} ({mode}; open it in a browser)', flush=True)
+        self.start_foxglove(p('host').value, p('foxglove_port').value)
         self.t0 = time.monotonic()
         self.create_subscription(NetworkDescription, ros_io.TOPIC_NETWORK, self.on_network,
                                  ros_io.QOS_LATCHED)
         self.wait_timer = self.create_timer(p('wait_log_period_s').value, self.say_waiting,
                                             clock=ros_io.wall_clock())
         self.say_waiting()
+
+    def start_foxglove(self, host: str, port: int):
+        if port < 0:
+            return
+        try:
+            self.fox = FoxgloveLive(host, port, name=f'TTC-X {self.get_fully_qualified_name()}',
+                                    fallback=True)
+        except (FoxgloveUnavailable, OSError) as e:
+            # optional: the web page goes on without it
+            self.get_logger().error(f'no Foxglove live connection: {e}')
+            return
+        if self.fox.fell_back:
+            self.get_logger().warn(f'Foxglove port {port} is taken: serving on '
+                                   f'{self.fox.port} instead')
+        print(f'TTC-X Foxglove live connection: {self.fox.url} (read-only; in the Foxglove app: '
+              'Open connection, Foxglove WebSocket)', flush=True)
 
     def say_waiting(self):
         if self.net is None:
@@ -147,6 +173,8 @@ class Dashboard(Node):
         if self.state.set_network(net):
             self.get_logger().info(f'network {net.name}: {len(net.nodes)} nodes, '
                                    f'{len(net.links)} links, {len(net.cameras)} cameras')
+            if self.fox:
+                self.fox.network(self.state.network())
         if not first:
             return
         q, sub = ros_io.QOS_STEP, self.create_subscription
@@ -170,8 +198,11 @@ class Dashboard(Node):
         if not self._state_ok('fused_state', msg, False):
             return
         order = lambda a: validate.in_order(msg.link_ids, self.index, a)  # noqa: E731
-        self.state.on_fused(msg.step, order(msg.volumes), order(msg.travel_times),
-                            order(msg.statuses).astype(int), msg.warmup)
+        vol, tt, st = order(msg.volumes), order(msg.travel_times), order(msg.statuses).astype(int)
+        self.state.on_fused(msg.step, vol, tt, st, msg.warmup)
+        if self.fox:
+            self.fox.fused(msg.step, [lk.id for lk in self.net.links], vol, tt, st, msg.warmup,
+                           self.state.sim_time_s)
 
     def on_truth(self, msg: LinkState):
         if not self._state_ok('ground_truth', msg, True):
@@ -218,6 +249,11 @@ class Dashboard(Node):
         self.state.on_camera_state(msg.camera_id, msg.state, msg.orientation,
                                    list(msg.covered_link_ids), list(msg.probabilities),
                                    msg.slew_remaining_s)
+        if self.fox:
+            self.fox.camera_state(msg.camera_id, msg.state, msg.orientation,
+                                  cam.orientations[msg.orientation].name,
+                                  list(msg.covered_link_ids), list(msg.probabilities),
+                                  msg.slew_remaining_s, self.state.sim_time_s)
 
     def on_route(self, msg: RouteRecommendation):
         self.health.heard('route')
@@ -237,6 +273,10 @@ class Dashboard(Node):
             return
         self.state.on_route(msg.step, msg.origin, msg.destination, msg.reachable,
                             list(msg.node_ids), list(msg.link_ids), msg.eta_s)
+        if self.fox:
+            self.fox.route(msg.step, msg.origin, msg.destination, msg.reachable,
+                           list(msg.node_ids), list(msg.link_ids), msg.eta_s,
+                           self.state.sim_time_s)
 
     def on_diagnostics(self, arr: DiagnosticArray):
         self.health.heard('diagnostics')
@@ -246,6 +286,11 @@ class Dashboard(Node):
             level = st.level[0] if isinstance(st.level, (bytes, bytearray)) else int(st.level)
             values = {kv.key[:MAX_TEXT]: kv.value[:4 * MAX_TEXT] for kv in st.values[:100]}
             self.state.on_diagnostic(st.name[:MAX_TEXT], level, st.message[:MAX_TEXT], values)
+        self.closures_to_foxglove()
+
+    def closures_to_foxglove(self):
+        if self.fox and self.net is not None:
+            self.fox.closures(self.state.closure_list(), self.state.sim_time_s)
 
     def on_clock(self, msg: Clock):
         self.health.heard('clock')
@@ -256,6 +301,8 @@ class Dashboard(Node):
 
     def destroy_node(self):
         self.server.stop()
+        if self.fox:
+            self.fox.stop()
         super().destroy_node()
 
 

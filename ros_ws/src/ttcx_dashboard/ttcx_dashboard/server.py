@@ -5,8 +5,8 @@
 - ``GET /api/state``: what the page shows, as JSON (:meth:`DashboardState.snapshot`);
   ``GET /api/network``: the drawing of the network alone;
 - ``GET /api/events``: server-sent events: ``network`` (the drawing, at connect and when it
-  changes) and ``state`` (the snapshot without the drawing), at most one every
-  ``push_period_s``; a ``ping`` every 15 s keeps an idle connection open (and the page's
+  changes) and ``state`` (the snapshot without the drawing): at once when a new fused state
+  came, else at most one every ``push_period_s``; a ``ping`` every 15 s keeps an idle connection open (and the page's
   watchdog reopens a connection that went silent); the browser's
   EventSource reconnects by itself (``retry: 1000``) and the page also reopens a closed one;
 - ``POST /api/tilt`` ``{"camera_id": "1", "orientation": 2}`` and ``POST /api/incident``
@@ -271,24 +271,34 @@ def _make_handler(srv: DashboardServer):
             self.send_header('X-Accel-Buffering', 'no')
             self.end_headers()
             state = srv.state
+            try:  # small events at once: no Nagle wait for the previous one's ACK
+                self.connection.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+            except OSError:
+                pass
             self.wfile.write(b'retry: 1000\n\n')
             net_version = -1
             version = -1
+            fused_step = None
             last_push = 0.0
             last_write = time.monotonic()
             while not srv.stopping.is_set():
                 now = time.monotonic()
                 if state.version != version:
+                    # a new fused state goes out at once; the rest (camera states, actions,
+                    # diagnostics: ~25 messages a step) at most every push_period_s, so that
+                    # noise never holds a fused state back by up to a period
                     wait = last_push + srv.push_period_s - now
-                    if wait > 0:
-                        time.sleep(wait)
+                    while wait > 0 and state.fused_step() == fused_step and \
+                            not srv.stopping.is_set():
+                        state.wait_fused(fused_step, min(wait, 0.5))
+                        wait = last_push + srv.push_period_s - time.monotonic()
                     if state.network_version != net_version:
                         net_version = state.network_version
                         net = state.network()
                         if net is not None:
                             self._event('network', net)
                     snap = srv.snapshot(with_network=False)
-                    version = snap['version']
+                    version, fused_step = snap['version'], snap['fused_step']
                     self._event('state', snap)
                     last_push = last_write = time.monotonic()
                 elif now - last_write >= KEEPALIVE_S:

@@ -100,6 +100,22 @@ class DashboardState:
                 self.lock.wait(left)
             return self.version
 
+    def fused_step(self) -> Optional[int]:
+        """The step of the newest fused state (None before the first)."""
+        with self.lock:
+            return None if self.fused is None else self.fused['step']
+
+    def wait_fused(self, step: Optional[int], timeout: float) -> Optional[int]:
+        """Block until the newest fused state's step is not ``step`` (or ``timeout`` s)."""
+        end = time.monotonic() + timeout
+        with self.lock:
+            while (None if self.fused is None else self.fused['step']) == step:
+                left = end - time.monotonic()
+                if left <= 0:
+                    break
+                self.lock.wait(left)
+            return None if self.fused is None else self.fused['step']
+
     def touch(self):
         """Something arrived that changes nothing shown (the 'no message for a while' notice
         goes)."""
@@ -295,6 +311,13 @@ class DashboardState:
             return max(steps) + 1 if steps else 0
 
     # -- output ------------------------------------------------------------------------------
+    def closure_list(self) -> List[Dict]:
+        """The closures known, by start, each with ``active`` (at the simulated time)."""
+        with self.lock:
+            sim = self.sim_time_s
+            return [dict(c, active=sim is not None and c['start_s'] <= sim < c['end_s'])
+                    for c in sorted(self.closures.values(), key=lambda c: c['start_s'])]
+
     def network(self) -> Optional[Dict]:
         with self.lock:
             return self._net_json
@@ -306,10 +329,7 @@ class DashboardState:
             now = self.clock()
             age = None if self.last_message is None else now - self.last_message
             sim = self.sim_time_s
-            closures = []
-            for c in sorted(self.closures.values(), key=lambda c: c['start_s']):
-                active = sim is not None and c['start_s'] <= sim < c['end_s']
-                closures.append(dict(c, active=active))
+            closures = self.closure_list()
             lat = sorted(self.latency_ms)
             hourly = [{'hour': h, 'steps': v['n'], 'obs_mape': round(v['obs'] / v['n'], 4),
                        'fusion_mape': round(v['fusion'] / v['n'], 4)}

@@ -11,6 +11,13 @@ let links = {};      // id -> {el, cover, closed, title, a, b}
 let nodes = {};      // id -> [x, y] (SVG frame: y down)
 let cams = {};       // id -> {el, label}
 let unit = 1;
+let shown = {};      // part of the page -> the JSON it was last drawn from (redrawn on change only)
+function changed(part, value) {
+  const j = JSON.stringify(value);
+  if (shown[part] === j) return false;
+  shown[part] = j;
+  return true;
+}
 
 function el(tag, attrs, parent) {
   const e = document.createElementNS(NS, tag);
@@ -36,6 +43,7 @@ function colour(ratio) {  // green -> yellow -> red
 function drawNetwork(net) {
   const t0 = performance.now();
   ttcx.network = net;
+  shown = {};
   $('netname').textContent = net.name + (net.coordinates === 'layout' ? ' (drawn layout)' : '');
   nodes = {};
   for (const n of net.nodes) nodes[n.id] = [n.x, -n.y];
@@ -148,11 +156,12 @@ function update(s) {
   const box = $('cameras');
   for (const c of net.cameras) {
     const cs = s.cameras[c.id] || {state: 'UNKNOWN', links: [], probabilities: []};
+    for (const id of cs.links) (covered[id] = covered[id] || []).push(c.id);
+    if (!changed('cam-' + c.id, cs)) continue;
     const K = cams[c.id];
     K.el.setAttribute('class', 'camera ' + cs.state);
     K.label.textContent = 'C' + c.id + (cs.state === 'SLEWING' || cs.state === 'DOWN' ?
                                         ' ' + cs.state : '');
-    for (const id of cs.links) (covered[id] = covered[id] || []).push(c.id);
     let row = $('cam-' + c.id);
     if (!row) {
       row = document.createElement('div');
@@ -172,23 +181,32 @@ function update(s) {
     bars(row.querySelector('.bars'), cs.probabilities, cs.orientation);
   }
   for (const id in links) {
-    const on = id in covered;
-    links[id].cover.setAttribute('class', on ? 'cover on' : 'cover');
-    if (on) links[id].cover.setAttribute('data-covered-by', covered[id].join(' '));
-    else links[id].cover.removeAttribute('data-covered-by');
+    const on = id in covered, L = links[id];
+    const cls = on ? 'cover on' : 'cover', by = on ? covered[id].join(' ') : null;
+    if (L.cover.getAttribute('class') !== cls) L.cover.setAttribute('class', cls);
+    if (L.cover.getAttribute('data-covered-by') !== by) {
+      if (on) L.cover.setAttribute('data-covered-by', by);
+      else L.cover.removeAttribute('data-covered-by');
+    }
   }
   // closures
   const closedNow = {};
   for (const c of s.closures) if (c.active) closedNow[c.link_id] = true;
-  for (const id in links) links[id].closed.setAttribute('class', id in closedNow ? 'closed on' : 'closed');
-  $('closures').textContent = s.closures.length ? s.closures.map((c) =>
+  for (const id in links) {
+    const cls = id in closedNow ? 'closed on' : 'closed';
+    if (links[id].closed.getAttribute('class') !== cls) links[id].closed.setAttribute('class', cls);
+  }
+  if (changed('closures', s.closures)) $('closures').textContent = s.closures.length ? s.closures.map((c) =>
     c.link_id + ' ' + fmtTime(c.start_s) + '–' + fmtTime(c.end_s) + (c.active ? ' (active)' : '') +
     ' [' + c.source + ']').join('; ') : 'none';
-  drawRoute(s.route);
-  drawHourly(s.hourly);
+  if (changed('route', s.route)) drawRoute(s.route);
+  if (changed('hourly', s.hourly)) drawHourly(s.hourly);
   const lat = s.latency_ms;
   $('latency').textContent = lat.samples ? 'last ' + lat.last + ' ms, median ' + lat.median +
     ' ms (' + lat.samples + ' steps)' : '–';
+  const diag = Object.keys(s.diagnostics).map((n) => [n, s.diagnostics[n].level,
+                                                        s.diagnostics[n].message]);
+  if (!changed('diagnostics', diag)) return;
   const tb = $('diag').querySelector('tbody');
   tb.innerHTML = '';
   for (const name in s.diagnostics) {
