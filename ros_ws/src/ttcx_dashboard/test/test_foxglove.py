@@ -1,10 +1,10 @@
 """The optional Foxglove live connection (``ttcx_dashboard.foxglove_live``) against a real
 ``foxglove-sdk`` WebSocket server on a free port, spoken to by a plain WebSocket client with the
 subprotocol of the SDK's server (``foxglove.sdk.v1``; this version of ``foxglove-sdk`` refuses a
-client that offers only the older ``foxglove.websocket.v1``): the server is read-only (no capability), it advertises
-the five channels with their JSON schemas, a late subscriber gets the network, and the messages
-carry the values given, valid against the advertised schemas. Skipped only where the package
-cannot be imported."""
+client that offers only the older ``foxglove.websocket.v1``): the server is read-only (no
+capability), it advertises the five channels with their JSON schemas, a late subscriber gets the
+network, and the messages carry the values given, valid against the advertised schemas. Skipped
+only where the package cannot be imported."""
 
 import json
 import math

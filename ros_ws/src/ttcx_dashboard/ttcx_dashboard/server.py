@@ -6,8 +6,8 @@
   ``GET /api/network``: the drawing of the network alone;
 - ``GET /api/events``: server-sent events: ``network`` (the drawing, at connect and when it
   changes) and ``state`` (the snapshot without the drawing): at once when a new fused state
-  came, else at most one every ``push_period_s``; a ``ping`` every 15 s keeps an idle connection open (and the page's
-  watchdog reopens a connection that went silent); the browser's
+  came, else at most one every ``push_period_s``; a ``ping`` every 15 s keeps an idle
+  connection open (and the page's watchdog reopens a connection that went silent); the browser's
   EventSource reconnects by itself (``retry: 1000``) and the page also reopens a closed one;
 - ``POST /api/tilt`` ``{"camera_id": "1", "orientation": 2}`` and ``POST /api/incident``
   ``{"link_id": "1-2", "duration_s": 600, "lanes": [0], "start_s": 25200}``: operator
