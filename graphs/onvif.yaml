@@ -16,6 +16,7 @@ args:
   dashboard_host: 127.0.0.1 # the live view (docs/dashboard.md): address to listen on
   dashboard_port: 8765 # its port (0 = any free one; a taken one falls back to a free one)
   dashboard_token_file: "" # operator actions with the token in this file; "" = read-only
+  dashboard_foxglove_port: -1 # Foxglove live connection on this port (-1 = off; 0 = any free)
 cameras: ["1", "2", "3", "4", "5", "6"]
 nodes:
   - name: network
@@ -40,7 +41,8 @@ nodes:
     executable: dashboard
     params: [ttcx_dashboard/dashboard.yaml]
     parameters: {host: "${dashboard_host}", port: "${dashboard_port}",
-                 token_file: "${dashboard_token_file}"}
+                 token_file: "${dashboard_token_file}",
+                 foxglove_port: "${dashboard_foxglove_port}"}
   - name: controller_${camera}
     per_camera: true
     package: ttcx_controller

@@ -32,6 +32,7 @@ DEFAULTS = {
     'dashboard_host': '127.0.0.1',
     'dashboard_port': 8765,
     'dashboard_token_file': '',
+    'dashboard_foxglove_port': -1,
 }
 CAMERAS = ['1', '2', '3', '4', '5', '6']
 
@@ -56,6 +57,8 @@ def generate_launch_description():
             'its port (0 = any free one; a taken one falls back to a free one)')),
         DeclareLaunchArgument('dashboard_token_file', default_value='', description=(
             'operator actions with the token in this file; "" = read-only')),
+        DeclareLaunchArgument('dashboard_foxglove_port', default_value='-1', description=(
+            'Foxglove live connection on this port (-1 = off; 0 = any free)')),
         DeclareLaunchArgument('cameras', default_value='1,2,3,4,5,6', description=(
             'comma-separated camera ids; per-camera nodes start one per camera')),
         DeclareLaunchArgument('run_dir', default_value='', description=(
@@ -152,6 +155,7 @@ def _nodes(context):
                 'host': a['dashboard_host'],
                 'port': a['dashboard_port'],
                 'token_file': a['dashboard_token_file'],
+                'foxglove_port': a['dashboard_foxglove_port'],
             }),
         ]))
     for camera in cameras:
