@@ -19,7 +19,9 @@ browser: links drawn, the time to draw the network, the time to apply one state 
 
 ``scenario``: the same for a real SUMO scenario's network, loaded by the bridge's own loader
 (``load_scenario``, what ``scenario:=...sumocfg`` does; ``--auto-cameras`` as the graph's
-``auto_cameras``), and the ``--grid`` sizes in the same run, then the load average.
+``auto_cameras``), and the ``--grid`` sizes in the same run, each opened ``--repeat`` times
+(medians), then the load average; ``--baseline-web DIR`` draws each also with an older page
+(alternating, same run).
 """
 
 import argparse
@@ -107,11 +109,21 @@ def day(args) -> int:
     return 0 if code == 0 else 1
 
 
-def draw(b, net, label: str) -> dict:
+def draw(b, net, label: str, web: Path = None) -> dict:
     """Serve one network by the pure server, open it in the browser ``b``: links drawn, the
-    time to draw the network, the median time to apply one state to it (5 states)."""
+    time to draw the network, the median time to apply one state to it (5 states). ``web``: serve
+    the page from this folder instead (another version of ``ttcx_dashboard/web``)."""
+    from ttcx_dashboard import server
     from ttcx_dashboard.server import DashboardServer
     from ttcx_dashboard.state import DashboardState
+    shipped, server.WEB = server.WEB, Path(web) if web else server.WEB
+    try:
+        return _draw(b, net, label, DashboardServer, DashboardState)
+    finally:
+        server.WEB = shipped
+
+
+def _draw(b, net, label, DashboardServer, DashboardState) -> dict:
     st = DashboardState()
     st.set_network(net)
     k = len(net.links)
@@ -178,10 +190,25 @@ def scenario(args) -> int:
         nets.append((net, cfg))
     rows = []
     with tempfile.TemporaryDirectory() as tmp, Browser() as b:
-        for net, cfg in nets:
-            rows.append(draw(b, net, cfg))
-        for n in args.grid:
-            rows.append(draw(b, grid_net(n, Path(tmp)), f'grid {n}x{n}'))
+        nets += [(grid_net(n, Path(tmp)), f'grid {n}x{n}') for n in args.grid]
+        pages = [('shipped', None)] + ([('baseline', args.baseline_web)]
+                                       if args.baseline_web else [])
+        for net, label in nets:
+            runs = {page: [] for page, _ in pages}
+            for _ in range(args.repeat):  # alternating, so both pages see the same load
+                for page, web in pages:
+                    runs[page].append(draw(b, net, label, web))
+            for page, _ in pages:
+                rs = runs[page]
+                row = dict(rs[-1], page=page, repeats=args.repeat,
+                           drawn=min(r['drawn'] for r in rs))
+                for k in ('page_load_to_drawn_s', 'network_draw_ms',
+                          'state_push_to_drawn_ms_median'):
+                    row[k] = statistics.median(r[k] for r in rs)
+                rows.append(row)
+    print('medians of', args.repeat, 'page loads each:')
+    for row in rows:
+        print(json.dumps(row), flush=True)
     print(json.dumps({'load_average': os.getloadavg()}), flush=True)
     return 0 if all(r['drawn'] == r['links'] for r in rows) else 1
 
@@ -203,6 +230,11 @@ def main(argv=None) -> int:
                    help="cameras placed as the bridge's auto_cameras does (default 12)")
     c.add_argument('--grid', type=int, nargs='*', default=[10],
                    help='N x N grids drawn in the same run (default 10)')
+    c.add_argument('--repeat', type=int, default=3,
+                   help='page loads per network; the medians are reported (default 3)')
+    c.add_argument('--baseline-web', type=Path,
+                   help='also serve the page from this folder (an older ttcx_dashboard/web), '
+                        'alternating with the shipped one: an A/B in the same run')
     a = ap.parse_args(argv)
     return {'day': day, 'grid': grid, 'scenario': scenario}[a.what](a)
 
