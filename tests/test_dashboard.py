@@ -5,13 +5,16 @@ and over DDS:
 - a short lockstep Flatbush run: the 19 links drawn, camera 1's highlighted links follow its
   orientation, every fused state drawn (the delay is measured; the bound asserted is loose: the
   number for the docs comes from scripts/bench_dashboard.py), a bad token refused, a good one
-  passed to the bridge's services and their checks;
+  passed to the bridge's services and their checks; with foxglove-sdk installed, the same run's
+  Foxglove live connection (a protocol client) carries the network, the fused state the page
+  shows, camera 1's states and the operator's closure;
 - started before /ttcx/network: it waits and says so (log and /api/state), then draws it;
 - a dropped connection: the page reconnects to a restarted server by itself;
 - a 10 x 10 SUMO grid (ttcx_sim_bridge.grid) still draws.
 """
 
 import http.client
+import importlib.util
 import json
 import os
 import re
@@ -83,14 +86,24 @@ def test_the_live_view_of_a_lockstep_flatbush_run(chromium, tmp_path):
     token_file.write_text(TOKEN)
     env = graph_env()
     w = Watcher(int(env['ROS_DOMAIN_ID']), 'ttcx_test_dashboard', hold=2)
+    # the optional Foxglove connection, where its package is installed (requirements/stack.txt)
+    foxglove = importlib.util.find_spec('foxglove') is not None
     graph = start_graph(ROOT / 'graphs/flatbush.yaml', PATIENT + [
         '--arg', 'policy=round_robin', '--arg', 'begin_min=420.0', '--arg', 'end_min=432.0',
         '--arg', 'model=', '--arg', f'dashboard_token_file={token_file}',
+        '--arg', f'dashboard_foxglove_port={0 if foxglove else -1}',
         '--set', 'sumo_bridge.lockstep_hold=true'], tmp_path / 'run', env)
-    browser = None
+    browser = fox = None
     try:
         url = url_of(graph.output)
         assert url.startswith('http://127.0.0.1:') and not url.endswith(':8765/')
+        if foxglove:
+            from ttcx_dashboard.foxglove_live import FoxgloveClient, SCHEMAS
+            line = graph.output.wait_for('Foxglove live connection: ws://', timeout=120)
+            fox = FoxgloveClient(re.search(r'(ws://\S+)', line).group(1))
+            fox.advertised(SCHEMAS)
+            fox.subscribe(*SCHEMAS)
+            fox.start()
         browser = Browser()
         browser.open(url)
         assert browser.wait_for('window.ttcx.drawnLinks', 120) == len(net.links) == 19
@@ -131,6 +144,20 @@ def test_the_live_view_of_a_lockstep_flatbush_run(chromium, tmp_path):
         print(f'page drawn after the fused state: median {1000 * sorted(delays)[5]:.0f} ms, '
               f'max {1000 * max(delays):.0f} ms')
         assert max(delays) < 30.0, delays  # loose: the 1 s goal is measured by the benchmark
+        if fox is not None:  # the same graph state, as the Foxglove app would get it
+            _, _, fnet = fox.wait_for(lambda t, _, m: t == '/ttcx/network')
+            assert [lk['id'] for lk in fnet['links']] == [lk.id for lk in net.links]
+            shown = get_json(url + 'api/state')['fused']
+            _, _, fused = fox.wait_for(
+                lambda t, _, m: t == '/ttcx/fused_state' and m['step'] == shown['step'])
+            assert [lk['volume'] for lk in fused['links']] == shown['volumes']
+            assert [lk['status'] for lk in fused['links']] == shown['statuses']
+            _, _, cs = fox.wait_for(lambda t, _, m: t == '/ttcx/camera_states' and
+                                    m['camera_id'] == '1')
+            o = cam1.orientations[cs['orientation']]
+            assert cs['links'] == list(o.link_ids) and cs['orientation_name'] == o.name
+            fox.wait_for(lambda t, _, m: t == '/ttcx/closures' and any(
+                c['link_id'] == '1-2' and c['source'] == 'operator' for c in m['closures']))
         browser.screenshot(tmp_path / 'dashboard.png')
         w.release()
         assert graph.wait(300) == 0, graph.output.tail()
@@ -139,6 +166,8 @@ def test_the_live_view_of_a_lockstep_flatbush_run(chromium, tmp_path):
     finally:
         if browser is not None:
             browser.close()
+        if fox is not None:
+            fox.close()
         w.close()
         graph.stop()
 

@@ -8,7 +8,6 @@ only where the package cannot be imported."""
 
 import json
 import math
-import struct
 import time
 
 import pytest
@@ -19,12 +18,11 @@ foxglove = pytest.importorskip(
     'foxglove', reason='foxglove-sdk is not installed (requirements/stack.txt pins it; the '
                        'Foxglove connection is optional)')
 
-from ttcx_dashboard.browser import BrowserError, WebSocketClient  # noqa: E402
-from ttcx_dashboard.foxglove_live import FoxgloveLive, SCHEMAS  # noqa: E402
+from ttcx_dashboard.browser import BrowserError  # noqa: E402
+from ttcx_dashboard.foxglove_live import (FoxgloveClient, FoxgloveLive, OLD_PROTOCOL,  # noqa
+                                          PROTOCOL, SCHEMAS)
 
 NET = load_network('flatbush')
-PROTOCOL = 'foxglove.sdk.v1'  # what foxglove-sdk 0.30 speaks (the app offers it)
-OLD_PROTOCOL = 'foxglove.websocket.v1'  # the ws-protocol spec's name, refused by this server
 
 
 def check(value, schema, where='$'):
@@ -50,58 +48,8 @@ def check(value, schema, where='$'):
             check(v, schema['items'], f'{where}[{i}]')
 
 
-class Client:
-    """A Foxglove WebSocket protocol client (just what the tests need)."""
-
-    def __init__(self, port: int, protocol: str = f'{PROTOCOL}, {OLD_PROTOCOL}'):
-        self.ws = WebSocketClient(f'ws://127.0.0.1:{port}/', timeout=30, protocol=protocol)
-        self.channels = {}
-        self.subs = {}
-        self.info = None
-
-    def next_json(self, op: str, timeout: float = 30.0):
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            binary, data = self.ws.recv_message()
-            if binary:
-                continue
-            msg = json.loads(data)
-            if msg.get('op') == 'advertise':
-                self.channels.update({c['topic']: c for c in msg['channels']})
-            if msg.get('op') == op:
-                return msg
-        raise AssertionError(f'no {op} within {timeout} s')
-
-    def advertised(self, topics, timeout: float = 30.0):
-        end = time.monotonic() + timeout
-        while not set(topics) <= set(self.channels):
-            assert time.monotonic() < end, f'advertised only {sorted(self.channels)}'
-            self.next_json('advertise', end - time.monotonic())
-        return self.channels
-
-    def subscribe(self, topic: str) -> int:
-        sub = len(self.subs) + 1
-        self.subs[sub] = topic
-        self.ws.send(json.dumps({'op': 'subscribe', 'subscriptions': [
-            {'id': sub, 'channelId': self.channels[topic]['id']}]}))
-        return sub
-
-    def message(self, topic: str, timeout: float = 30.0):
-        """The next message data on a subscribed topic: (log time ns, JSON)."""
-        self.ws.settimeout(timeout)
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            binary, data = self.ws.recv_message()
-            if not binary:
-                continue
-            assert data[0] == 0x01, f'binary opcode {data[0]}'  # message data
-            sub, log_time = struct.unpack_from('<IQ', data, 1)
-            if self.subs.get(sub) == topic:
-                return log_time, json.loads(data[13:])
-        raise AssertionError(f'no message on {topic} within {timeout} s')
-
-    def close(self):
-        self.ws.close()
+def Client(port: int, protocol: str = f'{PROTOCOL}, {OLD_PROTOCOL}'):
+    return FoxgloveClient(f'ws://127.0.0.1:{port}/', protocol=protocol)
 
 
 def wait_sinks(live, topic, timeout=30.0):

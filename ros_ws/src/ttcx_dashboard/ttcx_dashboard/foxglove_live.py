@@ -22,10 +22,16 @@ channel (topic)        schema                one message
 Read-only: the server advertises no capability (no client publishing, services, parameters),
 so a Foxglove client can only subscribe. A message is built only while a client subscribes to
 its channel (``Channel.has_sinks``), so an idle connection costs next to nothing.
+
+:class:`FoxgloveClient` is a small client of that protocol (standard library; the tests' and
+scripts' stand-in for the app).
 """
 
 import json
 import math
+import struct
+import threading
+import time
 from typing import Dict, List, Optional, Sequence
 
 from .state import CAMERA_STATES, STATUS_NAMES
@@ -195,3 +201,114 @@ class FoxgloveLive:
 
     def stop(self):
         self.server.stop()
+
+
+PROTOCOL = 'foxglove.sdk.v1'  # the subprotocol foxglove-sdk 0.30's server speaks
+OLD_PROTOCOL = 'foxglove.websocket.v1'  # the ws-protocol spec's older name (refused by 0.30)
+
+
+class FoxgloveClient:
+    """A client of the Foxglove WebSocket protocol, as much as checking a server needs:
+    ``serverInfo``, ``advertise``, ``subscribe`` and message data (opcode 1). With
+    :meth:`start` a thread collects every message into :attr:`received` (topic, log time ns,
+    JSON); otherwise :meth:`message` reads the next one of a topic."""
+
+    def __init__(self, url: str, protocol: str = f'{PROTOCOL}, {OLD_PROTOCOL}',
+                 timeout: float = 30.0):
+        from .browser import WebSocketClient
+        self.ws = WebSocketClient(url.rstrip('/') + '/', timeout=timeout, protocol=protocol)
+        self.channels: Dict[str, Dict] = {}
+        self.subs: Dict[int, str] = {}
+        self.received: List[tuple] = []
+        self.cond = threading.Condition()
+        self.thread = None
+        self.error = None
+
+    def _handle(self, binary: bool, data: bytes):
+        if not binary:
+            msg = json.loads(data)
+            if msg.get('op') == 'advertise':
+                with self.cond:
+                    self.channels.update({c['topic']: c for c in msg['channels']})
+                    self.cond.notify_all()
+            return msg
+        if data[0] != 0x01:  # message data; others (time, ...) are not used here
+            return None
+        sub, log_time = struct.unpack_from('<IQ', data, 1)
+        item = (self.subs.get(sub), log_time, json.loads(data[13:]))
+        return item
+
+    def next_json(self, op: str, timeout: float = 30.0) -> Dict:
+        """The next text message with this ``op`` (before :meth:`start`)."""
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            binary, data = self.ws.recv_message()
+            msg = self._handle(binary, data)
+            if not binary and msg.get('op') == op:
+                return msg
+        raise TimeoutError(f'no {op} within {timeout} s')
+
+    def advertised(self, topics, timeout: float = 30.0) -> Dict[str, Dict]:
+        end = time.monotonic() + timeout
+        while not set(topics) <= set(self.channels):
+            if time.monotonic() >= end:
+                raise TimeoutError(f'advertised only {sorted(self.channels)}')
+            if self.thread is None:
+                self.next_json('advertise', end - time.monotonic())
+            else:
+                with self.cond:
+                    self.cond.wait(0.2)
+        return self.channels
+
+    def subscribe(self, *topics: str):
+        subs = []
+        for topic in topics:
+            sub = len(self.subs) + 1
+            self.subs[sub] = topic
+            subs.append({'id': sub, 'channelId': self.channels[topic]['id']})
+        self.ws.send(json.dumps({'op': 'subscribe', 'subscriptions': subs}))
+
+    def message(self, topic: str, timeout: float = 30.0):
+        """The next message on a subscribed topic: (log time ns, JSON) (before :meth:`start`)."""
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            binary, data = self.ws.recv_message()
+            item = self._handle(binary, data)
+            if binary and item and item[0] == topic:
+                return item[1], item[2]
+        raise TimeoutError(f'no message on {topic} within {timeout} s')
+
+    def start(self):
+        """Collect every message from now on in a thread (into :attr:`received`)."""
+        def run():
+            try:
+                while True:
+                    binary, data = self.ws.recv_message()
+                    item = self._handle(binary, data)
+                    if binary and item:
+                        with self.cond:
+                            self.received.append(item)
+                            self.cond.notify_all()
+            except Exception as e:  # noqa: BLE001 - closed: kept for the reader
+                self.error = e
+        self.ws.settimeout(None)
+        self.thread = threading.Thread(target=run, daemon=True, name='foxglove-client')
+        self.thread.start()
+        return self
+
+    def wait_for(self, pred, timeout: float = 60.0):
+        """The first received (topic, log time, JSON) for which ``pred`` is true."""
+        end = time.monotonic() + timeout
+        with self.cond:
+            while True:
+                for item in self.received:
+                    if pred(*item):
+                        return item
+                left = end - time.monotonic()
+                if left <= 0 or (self.thread is not None and not self.thread.is_alive()):
+                    raise TimeoutError(f'no such message within {timeout} s '
+                                       f'({len(self.received)} received; {self.error})')
+                self.cond.wait(min(left, 0.5))
+
+    def close(self):
+        self.ws.close()
