@@ -158,6 +158,7 @@ def test_the_live_view_of_a_lockstep_flatbush_run(chromium, tmp_path):
             assert cs['links'] == list(o.link_ids) and cs['orientation_name'] == o.name
             fox.wait_for(lambda t, _, m: t == '/ttcx/closures' and any(
                 c['link_id'] == '1-2' and c['source'] == 'operator' for c in m['closures']))
+            print(f'Foxglove connection: {len(fox.received)} messages received, checked')
         browser.screenshot(tmp_path / 'dashboard.png')
         w.release()
         assert graph.wait(300) == 0, graph.output.tail()
