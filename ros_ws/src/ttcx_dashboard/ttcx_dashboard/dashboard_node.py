@@ -170,6 +170,7 @@ class Dashboard(Node):
             self.get_logger().warn(f'a new network ({net.name}): drawing it instead')
         first = self.net is None
         self.net, self.index = net, net.link_index()
+        self.link_ids = [lk.id for lk in net.links]
         if self.state.set_network(net):
             self.get_logger().info(f'network {net.name}: {len(net.nodes)} nodes, '
                                    f'{len(net.links)} links, {len(net.cameras)} cameras')
@@ -201,7 +202,7 @@ class Dashboard(Node):
         vol, tt, st = order(msg.volumes), order(msg.travel_times), order(msg.statuses).astype(int)
         self.state.on_fused(msg.step, vol, tt, st, msg.warmup)
         if self.fox:
-            self.fox.fused(msg.step, [lk.id for lk in self.net.links], vol, tt, st, msg.warmup,
+            self.fox.fused(msg.step, self.link_ids, vol, tt, st, msg.warmup,
                            self.state.sim_time_s)
 
     def on_truth(self, msg: LinkState):
