@@ -198,10 +198,15 @@ class PiCOL:
         self.last_losses = losses
         self.updates += 1
 
+    def weights(self, fb: Feedback) -> np.ndarray:
+        """The loss weights of a step's feedback (called every step: the link loss tracks the
+        previous state)."""
+        return self.loss.weights(fb)
+
     def decide(self, step: int, fb: Optional[Feedback]) -> Tuple[int, np.ndarray]:
         """The orientation for ``step`` from the feedback of step - 1 (None: none yet)."""
         if fb is not None:
-            w = self.loss.weights(fb)  # every step: the link loss tracks the previous state
+            w = self.weights(fb)
             if step >= self.warmup_steps:
                 self.update(w, np.asarray(fb.others, dtype=bool))
         if step < self.warmup_steps:
@@ -256,17 +261,9 @@ class LookAhead(PiCOL):
             self.age = np.where(seen, 0, np.minimum(self.age + 1, self.STALE_STEPS))
         return Feedback(fb.step, self.est.copy(), fb.travel_times, fb.others, fb.observed)
 
-    def decide(self, step: int, fb: Optional[Feedback]) -> Tuple[int, np.ndarray]:
-        if fb is not None:
-            w = self.loss.weights(self.expected(fb))
-            w = w * (1.0 + self.bonus * self.age / self.STALE_STEPS)
-            if step >= self.warmup_steps:
-                self.update(w, np.asarray(fb.others, dtype=bool))
-        if step < self.warmup_steps:
-            return int(self.rng.integers(self.k)), np.full(self.k, 1.0 / self.k)
-        p = self.probabilities
-        p = p / p.sum()
-        return draw(self.rng, p), p
+    def weights(self, fb: Feedback) -> np.ndarray:
+        w = self.loss.weights(self.expected(fb))
+        return w * (1.0 + self.bonus * self.age / self.STALE_STEPS)
 
     def state_dict(self) -> Dict:
         state = super().state_dict()
