@@ -237,3 +237,23 @@ def test_a_saved_lookahead_policy_resumes_exactly_and_bad_state_is_refused(net, 
     data['state']['age'] = None
     (tmp_path / 'p.json').write_text(json.dumps(data))
     assert 'both be given' in persist.load(tmp_path / 'p.json', meta, fresh())[1]
+
+
+def test_the_smoothed_oracle_knows_the_expected_traffic_but_not_each_minute(net):
+    from ttcx_core.metrics import network_metrics
+    rng = np.random.default_rng(3)
+    rate = rng.random(len(net.links)) * 600 + 60  # veh/h, steady
+    steps = 60
+
+    def trace(truth):
+        n = len(net.links)
+        out = {'truth': truth, 'observed': np.zeros((steps, n), dtype=bool),
+               'fused': truth.copy(), 'steps': np.arange(steps), 'step_s': 60.0,
+               'start_s': 0.0}
+        out.update({f'orientation_{c.camera_id}': np.zeros(steps, dtype=int)
+                    for c in net.cameras})
+        return out
+    steady = network_metrics(net, trace(np.tile(rate, (steps, 1))), 0)
+    assert steady['oracle_smooth'] == pytest.approx(steady['oracle_bound'])  # no noise: equal
+    noisy = network_metrics(net, trace(rng.poisson(rate / 60, (steps, len(rate))) * 60.0), 0)
+    assert noisy['oracle_smooth'] < noisy['oracle_bound']  # minute noise only the oracle sees

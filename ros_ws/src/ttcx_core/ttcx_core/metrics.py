@@ -144,7 +144,8 @@ def block_mean(x: np.ndarray, k: int) -> np.ndarray:
 
 def network_metrics(net, trace: Dict, warmup: int, block: int = 5) -> Dict:
     """Hourly rows plus, after the warm-up: the captured share, the oracle's (best joint action
-    per step) and the best fixed joint action's, regret, FusionMAPE on 5-minute means, and the
+    per step), the smoothed oracle's (best joint action per 5-minute block on the block's true
+    mean) and the best fixed joint action's, regret, FusionMAPE on 5-minute means, and the
     minute-noise floor of FusionMAPE (unobserved links filled with their true 5-minute mean:
     what even a perfect 5-minute forecast could not beat at minute resolution)."""
     rows = hourly_rows(trace)
@@ -157,6 +158,16 @@ def network_metrics(net, trace: Dict, warmup: int, block: int = 5) -> Dict:
     captured = (truth * obs).sum(axis=1)[ok] / total[ok]
     joint = JointActions(net)
     best = np.array([1.0 - joint.losses(w).min() for w in truth[ok]])
+    # the smoothed oracle: the best joint action per 5-minute block on the block's true mean,
+    # held for the block, scored on each minute's truth -- what a policy that knew the expected
+    # traffic perfectly (but not each minute's random arrivals) could capture
+    m5 = (len(truth) // block) * block
+    smooth = []
+    for b in range(0, m5, block):
+        j = int(np.argmax(joint.masks.astype(np.float64) @ truth[b:b + block].mean(axis=0)))
+        for t in range(b, b + block):
+            if ok[t]:
+                smooth.append((truth[t] * joint.masks[j]).sum() / total[t])
     reg = regret(joint, truth, covers_from_trace(net, trace)[post])
     s5, f5 = block_mean(truth, block), block_mean(fused, block)
     ok5 = s5.sum(axis=1) > 0
@@ -167,6 +178,7 @@ def network_metrics(net, trace: Dict, warmup: int, block: int = 5) -> Dict:
     floor = np.abs(floor_state - truth[:m]).sum(axis=1)[ok[:m]] / total[:m][ok[:m]]
     return {'hourly': rows, 'captured': float(captured.mean()),
             'oracle_bound': float(best.mean()),
+            'oracle_smooth': float(np.mean(smooth)) if smooth else math.nan,
             'best_fixed': 1.0 - reg['best_fixed_loss'] / max(reg['steps'], 1),
             'regret': reg['regret'], 'regret_normalized': reg['normalized'],
             'fusion_mape_5min': float(mape5.mean()), 'fusion_floor': float(floor.mean())}
