@@ -206,8 +206,12 @@ def test_bad_frames_are_rejected_with_a_counter_and_the_node_keeps_counting(spaw
             assert text.count(f'rejected frame: {cause}') == 1, text  # logged once, then counted
         assert debug and debug[-1].encoding == 'bgr8' and \
             (debug[-1].height, debug[-1].width) == (360, 640)
+        # every annotated frame carries the counting lines in their exact colour (a rendered
+        # frame never has it); track boxes are not checked: the last debug image heard (best
+        # effort) may be of a frame with no vehicle tracked
         img = np.frombuffer(bytes(debug[-1].data), np.uint8).reshape(360, 640, 3)
-        assert (np.abs(img[:, :, 2].astype(int) - img[:, :, 1]) > 60).any()  # coloured marks
+        from ttcx_detector.pipeline import LINE_BGR
+        assert np.all(img == LINE_BGR, axis=2).sum() > 100  # the lines, 2 px wide
     finally:
         node.destroy_node()
         rclpy.try_shutdown()

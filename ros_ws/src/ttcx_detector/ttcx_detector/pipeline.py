@@ -528,6 +528,9 @@ def count_clip(view: View, rates: Mapping[str, float], seconds: float, fps: floa
     return counted, dict(road.crossed), speed, true_speed
 
 
+LINE_BGR = (0, 200, 255)  # the counting lines on a debug image
+
+
 def annotate(frame: np.ndarray, core: Optional[CountingCore], slewing: bool = False) -> np.ndarray:
     """A BGR debug image: the counting line of every band with its link id and count so far,
     the last frame's tracks with their ids, and SLEWING when the camera moves."""
@@ -540,10 +543,10 @@ def annotate(frame: np.ndarray, core: Optional[CountingCore], slewing: bool = Fa
                               (0, 0, 255) if core.loops.state[z] else (255, 128, 0), 1)
         for b, mid in zip(view.bands, core.lines):
             a, z = view.to_px([[mid, b.y0_m], [mid, b.y0_m + b.lanes * b.lane_w_m]])
-            cv2.line(img, tuple(int(v) for v in a), tuple(int(v) for v in z), (0, 200, 255), 2)
+            cv2.line(img, tuple(int(v) for v in a), tuple(int(v) for v in z), LINE_BGR, 2)
             cv2.putText(img, f'{b.link_id}: {core.counts[b.link_id]}',
                         (int(z[0]) + 4, int((a[1] + z[1]) / 2)), cv2.FONT_HERSHEY_SIMPLEX, 0.4,
-                        (0, 200, 255), 1, cv2.LINE_AA)
+                        LINE_BGR, 1, cv2.LINE_AA)
         for (x0, y0, x1, y1), tid in zip(*core.last_tracks):
             cv2.rectangle(img, (int(x0), int(y0)), (int(x1), int(y1)), (0, 255, 0), 1)
             cv2.putText(img, str(int(tid)), (int(x0), max(8, int(y0) - 2)),
