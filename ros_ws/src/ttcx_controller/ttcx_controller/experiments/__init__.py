@@ -17,8 +17,9 @@ state of the step it decides and only runs in-process. Results: ``results.md`` a
 - network: hourly ObsMAPE / ObsMAE / FusionMAPE / FusionMAE (paper Eq. obs-maemape,
   fu-maemape), captured share against the oracle's, regret against the best fixed joint action
   (normalised by sqrt(2 T K ln K)), for PiCOL-Net (epsilon 0, gamma 1), PiCOL tuned (gamma 20,
-  forgetting 0.01), LookAhead without and with its staleness bonus (beyond the paper; gamma 20,
-  forgetting 0.05), greedy, static, round-robin, uniform and the oracle; ``--grid`` adds a
+  forgetting 0.01), LookAhead without and with its staleness bonus (beyond the paper; gamma
+  20, forgetting 0.02, and 0.1 with the bonus), greedy, static, round-robin, uniform and the
+  oracle; ``--grid`` adds a
   policy at every point of a parameter grid (how LookAhead's parameters were chosen, on seeds
   other than the reported ones);
 - route: trips from ``--origin`` to ``--destination`` leaving every minute from

@@ -37,13 +37,13 @@ def network_variants(base: EpisodeSpec) -> Dict[str, EpisodeSpec]:
         # the network volume per step) and light forgetting for changing traffic
         'picol_tuned': replace(base, policy='picol', task='network', epsilon=0.0, gamma=20.0,
                                forget=0.01),
-        # beyond the paper (issue 16): PiCOL on the expected next-step state, without and with
-        # a bonus for stale links; their parameters were chosen on seeds 100-104
-        # (docs/results.md), not on the seeds they are reported on
+        # beyond the paper (issue 16): PiCOL on the expected next-step state, tuned for capture,
+        # and with the staleness bonus and more forgetting (capture traded for fusion); their
+        # parameters were chosen on seed 100 (--grid; docs/results.md), not on reported seeds
         'lookahead': replace(base, policy='lookahead', task='network', epsilon=0.0, gamma=20.0,
-                             forget=0.05),
+                             forget=0.02),
         'lookahead_bonus': replace(base, policy='lookahead', task='network', epsilon=0.0,
-                                   gamma=20.0, forget=0.05, bonus=0.5),
+                                   gamma=20.0, forget=0.1, bonus=0.5),
         'greedy': replace(base, policy='greedy', task='network'),
         'static': replace(base, policy='static'),
         'round_robin': replace(base, policy='round_robin'),
