@@ -255,5 +255,6 @@ def test_the_smoothed_oracle_knows_the_expected_traffic_but_not_each_minute(net)
         return out
     steady = network_metrics(net, trace(np.tile(rate, (steps, 1))), 0)
     assert steady['oracle_smooth'] == pytest.approx(steady['oracle_bound'])  # no noise: equal
+    assert steady['moves_per_hour'] == 0 and steady['settled_hours'] == 1.0  # never moved
     noisy = network_metrics(net, trace(rng.poisson(rate / 60, (steps, len(rate))) * 60.0), 0)
     assert noisy['oracle_smooth'] < noisy['oracle_bound']  # minute noise only the oracle sees

@@ -176,7 +176,21 @@ def network_metrics(net, trace: Dict, warmup: int, block: int = 5) -> Dict:
     m = len(mean5)
     floor_state = np.where(obs[:m], truth[:m], mean5)
     floor = np.abs(floor_state - truth[:m]).sum(axis=1)[ok[:m]] / total[:m][ok[:m]]
+    # how often the cameras move: orientation changes per camera-hour, and the share of
+    # camera-hours spent on one orientation only (a policy that never leaves an orientation)
+    per_hour = max(1, int(round(3600 / float(trace['step_s']))))
+    moves, settled = [], []
+    for c in net.cameras:
+        o = np.asarray(trace.get(f'orientation_{c.camera_id}', []))[warmup:]
+        for h in range(0, len(o) - per_hour + 1, per_hour):
+            hour = o[h:h + per_hour]
+            hour = hour[hour >= 0]
+            if len(hour):
+                moves.append(int((np.diff(hour) != 0).sum()))
+                settled.append(len(set(hour.tolist())) == 1)
     return {'hourly': rows, 'captured': float(captured.mean()),
+            'moves_per_hour': float(np.mean(moves)) if moves else math.nan,
+            'settled_hours': float(np.mean(settled)) if settled else math.nan,
             'oracle_bound': float(best.mean()),
             'oracle_smooth': float(np.mean(smooth)) if smooth else math.nan,
             'best_fixed': 1.0 - reg['best_fixed_loss'] / max(reg['steps'], 1),

@@ -46,7 +46,8 @@ def report_network(net, results, out: Path, base: EpisodeSpec) -> str:
              '## Whole run after the warm-up', '',
              "| policy | captured share | share of the oracle's capture | mean ObsMAPE | "
              'mean FusionMAPE | FusionMAPE on 5-min means | FusionMAPE minute-noise floor | '
-             'regret / sqrt(2TK ln K) |', '|---|---|---|---|---|---|---|---|']
+             'regret / sqrt(2TK ln K) | moves per camera-hour | camera-hours on one '
+             'orientation |', '|---|---|---|---|---|---|---|---|---|---|']
     csv_rows = []
     oracle_cap = [m['oracle_bound'] for m in per[names[0]]]
     h0 = int(math.ceil(warm / 60))
@@ -59,7 +60,9 @@ def report_network(net, results, out: Path, base: EpisodeSpec) -> str:
                      f'{fmt(*ms(obs), 100)} % | {fmt(*ms(fu), 100)} % | '
                      f'{fmt(*ms([m["fusion_mape_5min"] for m in per[n]]), 100)} % | '
                      f'{fmt(*ms([m["fusion_floor"] for m in per[n]]), 100)} % | '
-                     f'{fmt(*ms([m["regret_normalized"] for m in per[n]]), 1, 3)} |')
+                     f'{fmt(*ms([m["regret_normalized"] for m in per[n]]), 1, 3)} | '
+                     f'{fmt(*ms([m["moves_per_hour"] for m in per[n]]), 1, 1)} | '
+                     f'{fmt(*ms([m["settled_hours"] for m in per[n]]), 100)} % |')
         for hi, h in enumerate(hours):
             vals = {k: ms([m['hourly'][hi][k] for m in per[n]])
                     for k in ('obs_mape', 'obs_mae', 'fusion_mape', 'fusion_mae',
