@@ -1,6 +1,6 @@
-"""PiCOL and LookAhead through the node graph: the same seed gives the same run in-process and over DDS in
-lockstep; the controller node refuses bad input, keeps running, persists and resumes its policy;
-the route planner re-plans a trip."""
+"""PiCOL and LookAhead through the node graph: the same seed gives the same run in-process and
+over DDS in lockstep; the controller node refuses bad input, keeps running, persists and resumes
+its policy; the route planner re-plans a trip."""
 
 import json
 import os

@@ -116,8 +116,10 @@ def test_the_live_view_of_a_lockstep_flatbush_run(chromium, tmp_path):
             w.hold_before(step + 1)
             assert w.wait_step(step, 240, graph.alive), graph.output.tail()
             drawn = browser.wait_for(f'window.ttcx.rendered[{step}]', 240) / 1000.0
-            with w.lock:
-                heard = min(t for t, s in w.fused if s == step) + offset
+            # the fused state may reach the page before this watcher: wait for it here too
+            heard = w.wait_fused(step, 240, graph.alive)
+            assert heard is not None, graph.output.tail()
+            heard += offset
             delays.append(drawn - heard)
             # one read: the page's own state and its drawing at the same moment
             ori, state, links = browser.evaluate(

@@ -304,9 +304,10 @@ def test_a_replay_through_a_fresh_predictor_gives_the_recorded_fused_states(reco
 
 
 def test_a_recorder_killed_with_sigkill_leaves_a_bag_that_recovers_a_prefix(tmp_path):
-    """A publisher's sequence counter (CameraAction.step) at ~1 kHz, recorded with 4 KiB chunks;
-    once the recorder has written everything (its /diagnostics), SIGKILL: the recovered bag
-    holds 0..k-1 and loses at most one chunk's worth of messages."""
+    """A publisher's sequence counter (CameraAction.step) at ~1 kHz, recorded with 4 KiB chunks
+    (after probe messages that make sure the recorder hears the publisher); once the recorder
+    has written everything (its /diagnostics), SIGKILL: the recovered bag holds 0..k-1 and
+    loses at most one chunk's worth of messages."""
     import subprocess
     from diagnostic_msgs.msg import DiagnosticArray
     from ttcx_msgs.msg import CameraAction
@@ -337,6 +338,22 @@ def test_a_recorder_killed_with_sigkill_leaves_a_bag_that_recovers_a_prefix(tmp_
             assert time.monotonic() < end and rec.poll() is None, rec_out.text()
             rclpy.spin_once(node, timeout_sec=0.05)
         rec_out.wait_for(f'recording {topic}', timeout=10)
+        # the writer may match the recorder before the recorder matches the writer, and a
+        # volatile reader never gets what came before: probe until the recorder has written
+        # some, then take its count once two of its diagnostics agree (probes are not counted
+        # into the sequence below; one writer's reliable stream keeps them ahead of it)
+        end = time.monotonic() + 120
+        while written[0] < 1:
+            assert time.monotonic() < end and rec.poll() is None, rec_out.text()
+            pub.publish(CameraAction(camera_id='1', step=0, orientation=0, policy='probe'))
+            for _ in range(4):
+                rclpy.spin_once(node, timeout_sec=0.05)
+        probes, end = -1, time.monotonic() + 60
+        while probes != written[0] and time.monotonic() < end:
+            probes = written[0]
+            t_settle = time.monotonic() + 2.5  # > 2 diagnostics periods
+            while time.monotonic() < t_settle:
+                rclpy.spin_once(node, timeout_sec=0.05)
         n = 1500
         sample = None
         t0 = time.monotonic()
@@ -352,9 +369,9 @@ def test_a_recorder_killed_with_sigkill_leaves_a_bag_that_recovers_a_prefix(tmp_
         # once the recorder has written everything (its /diagnostics say so; a busy machine
         # makes that later, not different), what a SIGKILL loses is its pending chunk
         end = time.monotonic() + 120
-        while written[0] < n and time.monotonic() < end and rec.poll() is None:
+        while written[0] < probes + n and time.monotonic() < end and rec.poll() is None:
             rclpy.spin_once(node, timeout_sec=0.05)
-        assert written[0] >= n, (written[0], rec_out.text()[-3000:])
+        assert written[0] >= probes + n, (written[0], probes, rec_out.text()[-3000:])
         os.killpg(rec.pid, signal.SIGKILL)
         rec.wait(timeout=10)
     finally:
@@ -369,7 +386,8 @@ def test_a_recorder_killed_with_sigkill_leaves_a_bag_that_recovers_a_prefix(tmp_
     res = subprocess.run(CLI + ['reindex', str(out)], capture_output=True, text=True, timeout=60)
     assert res.returncode == 0, res.stdout + res.stderr
     with bag.BagReader(out) as r:
-        seqs = [r.decode(raw, t).step for _, _, raw, t in r.messages([topic])]
+        msgs = [r.decode(raw, t) for _, _, raw, t in r.messages([topic])]
+    seqs = [m.step for m in msgs if m.policy == 'sequence']
     lost = n - len(seqs)
     print(f'published {n} in {pub_s:.2f} s; recovered {len(seqs)}, lost {lost} '
           f'(one chunk holds {per_chunk}); {res.stdout.strip().splitlines()[0]}')

@@ -172,8 +172,8 @@ def _params(values):
 
 
 def _cameras_from(a):
-    """(camera ids, shipped scenario?) that the graph's cameras_from gives for these
-    args."""
+    """(camera ids, shipped scenario?) that the graph's cameras_from gives
+    for these args."""
     pkg, name = 'ttcx_sim_bridge', 'scenario_cameras'
     exe = os.path.join(get_package_prefix(pkg), 'lib', pkg, name)
     args = [
@@ -195,7 +195,7 @@ def _nodes(context):
                if c.strip()]
     found, shipped = _cameras_from(a)
     cameras = cameras or found
-    if not shipped:  # a user's scenario (cameras_from.user_scenario_args)
+    if not shipped:  # a user's scenario (user_scenario_args)
         for k, v in {'model': ''}.items():
             if a[k] == DEFAULTS[k]:
                 a[k] = v

@@ -305,6 +305,19 @@ class Watcher:
             time.sleep(0.02)
         return True
 
+    def wait_fused(self, step: int, timeout: float, alive=lambda: True) -> Optional[float]:
+        """Wait until the fused state of ``step`` was heard; :return: when it was first heard
+        (``time.monotonic()``), None when ``timeout`` s passed or ``alive()`` went false."""
+        end = time.monotonic() + timeout
+        while True:
+            with self.lock:
+                heard = [t for t, s in self.fused if s == step]
+            if heard:
+                return min(heard)
+            if time.monotonic() > end or not alive():
+                return None
+            time.sleep(0.02)
+
     def in_graph(self, name: str) -> bool:
         return name in self.node.get_node_names()
 

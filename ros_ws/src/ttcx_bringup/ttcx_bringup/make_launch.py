@@ -265,8 +265,8 @@ class Writer:
         args = [self.value(x, 'a', known) for x in src.get('args') or []]
         self.emit(
             'def _cameras_from(a):',
-            '    """(camera ids, shipped scenario?) that the graph\'s cameras_from gives for these',
-            '    args."""',
+            '    """(camera ids, shipped scenario?) that the graph\'s cameras_from gives',
+            '    for these args."""',
             f'    pkg, name = {pkg!r}, {exe!r}',
             "    exe = os.path.join(get_package_prefix(pkg), 'lib', pkg, name)",
             '    args = [',
@@ -304,7 +304,7 @@ class Writer:
                 # as the launcher: a user's scenario gets these values for the args not given
                 # (a launch file cannot tell "given" from "left at the default": an arg at its
                 # default counts as not given)
-                self.emit('    if not shipped:  # a user\'s scenario (cameras_from.user_scenario_args)',
+                self.emit("    if not shipped:  # a user's scenario (user_scenario_args)",
                           f'        for k, v in {dict(extra)!r}.items():',
                           '            if a[k] == DEFAULTS[k]:',
                           '                a[k] = v')

@@ -73,9 +73,9 @@ def report_network(net, results, out: Path, base: EpisodeSpec) -> str:
     lines += ['', f'References (truth in hindsight): the oracle (best joint action every step) '
               f'captures {fmt(*ms(oracle_cap), 100)} %; the smoothed oracle (best joint action '
               f'per 5-minute block on the true block mean: perfect knowledge of the expected '
-              f'traffic, not of each minute\'s arrivals) {fmt(*ms(smooth), 100)} % '
+              f"traffic, not of each minute's arrivals) {fmt(*ms(smooth), 100)} % "
               f'({fmt(*ms([a / b for a, b in zip(smooth, oracle_cap)]), 100)} % of the '
-              f'oracle\'s); the best fixed joint action {fmt(*fixed, 100)} %. Hours before {h0} '
+              f"oracle's); the best fixed joint action {fmt(*fixed, 100)} %. Hours before {h0} "
               'are the warm-up (uniform random).']
     worst = {n: max(ms([m['hourly'][hi]['obs_mape'] for m in per[n]])[0]
                     for hi in range(h0, len(hours))) if len(hours) > h0 else math.nan
