@@ -4,9 +4,11 @@ clip and link direction: hand count, our count, error %, and the pipeline's fram
 one CPU core (decoding excluded; OpenCV limited to one thread, the process pinned to one core).
 
     ./ttcx run python scripts/bench_real_video.py [--backend mog2 | yolo --weights W] [--clips a,b]
+        [--untuned | --tuning K=V,...]
 
 The clips are not in the repository (see benchmarks/real_video/README.md): each is expected at
-benchmarks/real_video/clips/<name>.mp4 with the sha256 its SOURCE.md gives; a missing or
+benchmarks/real_video/clips/<name>.mp4 (or the ``clip file:`` its SOURCE.md names, for two
+folders counting two legs of one clip) with the sha256 its SOURCE.md gives; a missing or
 different clip is reported and skipped. Re-draws each preset's check image from its points file
 into runs/bench-real-video/<name>/ and writes runs/bench-real-video.json and the Markdown table.
 """
@@ -34,6 +36,20 @@ def sha256(p: Path) -> str:
     return h.hexdigest()
 
 
+def parse_tuning(text: str) -> dict:
+    """``k=v,k=v`` -> a preset's ``tuning`` mapping (keys and types as the pipeline checks)."""
+    from ttcx_detector.pipeline import TUNING_KEYS
+    out = {}
+    for item in filter(None, (t.strip() for t in text.split(','))):
+        k, _, v = item.partition('=')
+        if k not in TUNING_KEYS or not v:
+            raise ValueError(f'{item!r}: expected K=V with K one of '
+                             f'{", ".join(sorted(TUNING_KEYS))}')
+        kind = TUNING_KEYS[k]
+        out[k] = v.lower() in ('1', 'true', 'yes') if kind is bool else kind(v)
+    return out
+
+
 def main(argv=None) -> int:
     from ttcx_detector.calibrate import calibrate
     from ttcx_detector.count import count_video, CountError
@@ -43,29 +59,42 @@ def main(argv=None) -> int:
     ap.add_argument('--clips', default='', help='comma-separated folder names (default all)')
     ap.add_argument('--untuned', action='store_true',
                     help="drop each preset's tuning: the defaults the twin's frames use")
+    ap.add_argument('--tuning', default=None, metavar='K=V,...',
+                    help="replace each preset's tuning by this one (the same for every clip: "
+                    "a setting chosen on some clips, then counted on the others); '' = none")
     ap.add_argument('--out', default=str(ROOT / 'runs' / 'bench-real-video'))
     a = ap.parse_args(argv)
     cv2.setNumThreads(1)
     if hasattr(os, 'sched_setaffinity'):
         os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
+    try:
+        common = parse_tuning(a.tuning or '')
+    except ValueError as e:
+        print(f'--tuning: {e}', file=sys.stderr)
+        return 2
     out = Path(a.out)
     names = [n for n in a.clips.split(',') if n] or sorted(
         d.name for d in BENCH.iterdir() if (d / 'truth.csv').exists())
     rows, skipped = [], []
     for name in names:
         d = BENCH / name
-        clip = BENCH / 'clips' / f'{name}.mp4'
-        want = re.search(r'sha256[^`]*`[^`]*`: `([0-9a-f]{64})`', (d / 'SOURCE.md').read_text())
+        source = (d / 'SOURCE.md').read_text()
+        # a folder counts its own clip, or one it shares with another (two legs of one scene)
+        shared = re.search(r'clip file: `clips/([\w.-]+\.mp4)`', source)
+        clip = BENCH / 'clips' / (shared.group(1) if shared else f'{name}.mp4')
+        want = re.search(r'sha256[^`]*`[^`]*`: `([0-9a-f]{64})`', source)
         if not clip.is_file() or (want and sha256(clip) != want.group(1)):
             skipped.append(name)
             print(f'{name}: clip {clip} missing or not the one of SOURCE.md: skipped')
             continue
         presets = out / name / 'presets.yaml'
         calibrate(clip, d / 'points.yaml', presets, out / name / 'check.png')
-        if a.untuned:
+        if a.untuned or a.tuning is not None:
             p = yaml.safe_load(presets.read_text())
             for v in p['presets'].values():
                 v.pop('tuning', None)
+                if a.tuning and not a.untuned:
+                    v['tuning'] = common
             presets.write_text(yaml.safe_dump(p))
         try:
             s = count_video(clip, presets, out / name, d / 'truth.csv',
@@ -79,11 +108,13 @@ def main(argv=None) -> int:
                          'matched': e['matched'], 'fps_one_core': round(s['fps_processing']),
                          'frames': s['frames']})
     errs = [abs(r['error_pct']) for r in rows if r['error_pct'] is not None]
-    summary = {'backend': a.backend, 'untuned': a.untuned, 'rows': rows, 'skipped': skipped,
+    summary = {'backend': a.backend, 'untuned': a.untuned, 'tuning': a.tuning, 'rows': rows,
+               'skipped': skipped,
                'mean_abs_error_pct': round(sum(errs) / len(errs), 1) if errs else None,
                'max_abs_error_pct': max(errs) if errs else None}
     out.mkdir(parents=True, exist_ok=True)
-    name = f'bench-real-video{"-untuned" if a.untuned else ""}.json'
+    name = 'bench-real-video{}.json'.format('-untuned' if a.untuned else
+                                            '-common' if a.tuning is not None else '')
     (out.parent / name).write_text(json.dumps(summary, indent=1))
     print('\n| clip | direction | hand count | our count | error | matched ±2 s | fps, one core |')
     print('| --- | --- | ---: | ---: | ---: | ---: | ---: |')

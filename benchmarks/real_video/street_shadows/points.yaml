@@ -10,7 +10,7 @@ points:
   - {px: [630, 235], m: [20, 7]}
 length_m: 20
 mode: line
-tuning: {join_gap_m: 3.0, min_track_s: 0.3, min_width_m: 1.0, anchor_lift: 1.8}  # MOG2 shadows: worse here
+tuning: {join_gap_m: 3.0, min_track_s: 0.3, min_width_m: 1.0, anchor_lift: 1.8, band_margin_m: 1.75}  # MOG2 shadows: worse here
 bands:
   - {link: west, y0_m: 0.0, lanes: 1, lane_w_m: 3.5, direction: -1, line_x_m: 16}
   - {link: east, y0_m: 3.5, lanes: 1, lane_w_m: 3.5, direction: 1, line_x_m: 16}

@@ -15,8 +15,8 @@ import yaml
 from ttcx_core.geometry import Band, perspective_view
 from ttcx_detector import calibrate, count
 from ttcx_detector.calibration import homography_from_points
-from ttcx_detector.pipeline import (LoopZones, preset_from_dict, presets_from_yaml,
-                                    refine_boxes)
+from ttcx_detector.pipeline import (CountingCore, LoopZones, preset_from_dict,
+                                    presets_from_yaml, refine_boxes)
 from ttcx_sim_bridge.render import Renderer, SyntheticRoad
 
 W, H, FPS = 640, 360, 10.0
@@ -139,6 +139,19 @@ def test_refine_boxes_joins_pieces_splits_side_by_side_blobs_and_drops_specks():
     c = view.to_px([[32.0, 3.0]])[0]
     speck = np.array([[c[0], c[1] - 3, c[0] + 3, c[1]]])
     assert len(refine_boxes(speck, ground, {'min_width_m': 1.0})) == 0
+
+
+def test_band_margin_gives_a_track_just_past_the_outer_bands_to_the_nearest_one():
+    d = {'width': 640, 'height': 360, 'length_m': 60.0, 'tilt': 0.25,
+         'bands': [{'link': 'a', 'y0_m': 0.0, 'lanes': 2, 'direction': -1},
+                   {'link': 'b', 'y0_m': 7.0, 'lanes': 2, 'direction': 1}]}
+    plain = CountingCore(preset_from_dict(d))
+    wide = CountingCore(preset_from_dict(dict(d, tuning={'band_margin_m': 1.0})))
+    for core in (plain, wide):  # inside the bands: as without a margin
+        assert core._band(3.0).link_id == 'a' and core._band(7.5).link_id == 'b'
+    assert plain._band(-0.5) is None and plain._band(14.5) is None
+    assert wide._band(-0.5).link_id == 'a' and wide._band(14.5).link_id == 'b'
+    assert wide._band(-1.5) is None and wide._band(15.5) is None  # past the margin
 
 
 def _points_file(tmp_path, view, name='points.yaml', **over):

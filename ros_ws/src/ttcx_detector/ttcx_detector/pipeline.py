@@ -44,7 +44,7 @@ MODES = ('line', 'loop')
 TUNING_KEYS = {'shadows': bool, 'min_width_m': float, 'split_width_m': float,
                'join_gap_m': float, 'track_buffer_s': float, 'loop_length_m': float,
                'loop_on': float, 'loop_off': float, 'min_area': int, 'var_threshold': float,
-               'anchor_lift': float, 'min_track_s': float}
+               'anchor_lift': float, 'min_track_s': float, 'band_margin_m': float}
 
 
 @dataclass(frozen=True)
@@ -323,6 +323,15 @@ class CountingCore:
         for b in self.view.bands:
             if b.y0_m <= y_m < b.y0_m + b.lanes * b.lane_w_m:
                 return b
+        # a preset's band_margin_m: a track just outside the outermost bands (its anchor
+        # lifted past the kerb by a rough calibration or a tall vehicle) goes to the nearest
+        margin = self.tuning.get('band_margin_m', 0.0)
+        if margin > 0:
+            dist = [max(b.y0_m - y_m, y_m - b.y0_m - b.lanes * b.lane_w_m)
+                    for b in self.view.bands]
+            k = int(np.argmin(dist))
+            if dist[k] <= margin:
+                return self.view.bands[k]
         return None
 
     def process(self, frame: np.ndarray, t: float, dt: float, slewing: bool = False):
