@@ -118,7 +118,8 @@ class Controller(Node):
         self.last_known = {}  # camera -> (step, orientation) of its latest action heard
         self.waiting = None  # (step to decide, fused LinkState, deadline)
         self.latest = None  # trigger=timer: the latest good fused state
-        self.tilt = self.create_client(SetTilt, ros_io.SRV_SET_TILT)
+        self.tilt = self.create_client(SetTilt, ros_io.SRV_SET_TILT,
+                                       qos_profile=ros_io.QOS_SERVICE)
         self.queued = None
         self.create_timer(0.02, self.flush, clock=ros_io.wall_clock())  # also under sim time
         self.create_subscription(NetworkDescription, ros_io.TOPIC_NETWORK, self.on_network,

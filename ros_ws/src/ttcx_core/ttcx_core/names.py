@@ -69,4 +69,8 @@ QOS_KINDS = {
     'frames': QosKind(reliable=True, transient_local=False, depth=400),
     # /clock and anything else (what a recorder offers for a topic it does not know)
     'default': QosKind(reliable=True, transient_local=False, depth=100),
+    # the services every camera calls in the same moment (set-tilt): rclpy's default keeps only
+    # the last 10 requests of all clients together, so 25 controllers' calls at once lost some
+    # (the bridge then waited lockstep_timeout_s for decisions that had been sent)
+    'service': QosKind(reliable=True, transient_local=False, depth=1000),
 }

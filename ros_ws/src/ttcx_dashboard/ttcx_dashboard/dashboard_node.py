@@ -41,8 +41,10 @@ class ServiceActions(Actions):
 
     def __init__(self, node: 'Dashboard'):
         self.node = node
-        self.tilt = node.create_client(SetTilt, ros_io.SRV_SET_TILT)
-        self.incident = node.create_client(InjectIncident, ros_io.SRV_INJECT_INCIDENT)
+        self.tilt = node.create_client(SetTilt, ros_io.SRV_SET_TILT,
+                                       qos_profile=ros_io.QOS_SERVICE)
+        self.incident = node.create_client(InjectIncident, ros_io.SRV_INJECT_INCIDENT,
+                                           qos_profile=ros_io.QOS_SERVICE)
 
     def _call(self, client, request, name: str):
         if not client.service_is_ready():

@@ -158,7 +158,8 @@ class OnvifAdapter(Node):
             self.create_timer(min(self.timing.poll_s, 0.1), lambda c=cam: self.poll(c),
                               callback_group=MutuallyExclusiveCallbackGroup(), clock=self.clock)
         self.create_service(SetTilt, self.get_parameter('set_tilt_service').value,
-                            self.on_set_tilt, callback_group=self.service_group)
+                            self.on_set_tilt, callback_group=self.service_group,
+                            qos_profile=ros_io.QOS_SERVICE)
         self.get_logger().info(f'network {net.name!r}: serving set-tilt for cameras '
                                f'{", ".join(self.cams)} on '
                                f'{self.get_parameter("set_tilt_service").value}')

@@ -197,8 +197,10 @@ class Bridge(Node):
                                  for c in self.closures.pending + self.closures.active)})
         for name in ('set_tilt', 'inject_incident', 'get_network'):
             self.health.input(name)
-        self.create_service(SetTilt, ros_io.SRV_SET_TILT, self.on_set_tilt)
-        self.create_service(InjectIncident, ros_io.SRV_INJECT_INCIDENT, self.on_incident)
+        self.create_service(SetTilt, ros_io.SRV_SET_TILT, self.on_set_tilt,
+                            qos_profile=ros_io.QOS_SERVICE)
+        self.create_service(InjectIncident, ros_io.SRV_INJECT_INCIDENT, self.on_incident,
+                            qos_profile=ros_io.QOS_SERVICE)
         self.create_service(GetNetwork, ros_io.SRV_GET_NETWORK, self.on_get_network)
         self.desc.header.stamp = sim_time(self.sim.time_s)
         self.pub_net.publish(self.desc)

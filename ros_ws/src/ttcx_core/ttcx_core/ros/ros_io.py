@@ -34,6 +34,7 @@ QOS_LATCHED = qos_profile(QOS_KINDS['latched'])  # the network description
 QOS_STEP = qos_profile(QOS_KINDS['step'])  # per-step streams
 QOS_OBSERVATIONS = qos_profile(QOS_KINDS['observations'])  # compatible with QOS_STEP readers
 QOS_FRAMES = qos_profile(QOS_KINDS['frames'])  # rendered camera frames
+QOS_SERVICE = qos_profile(QOS_KINDS['service'])  # set-tilt & co: servers and their clients
 
 
 def network_or_exit(node: Node, msg):
