@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from ttcx_controller.routing import drive, RoutePlanner, Trip
+from ttcx_controller.routing import drive, RoutePlanner, TravelTimeProfile, Trip
 from ttcx_core.network import load_network
 
 
@@ -83,3 +83,58 @@ def test_a_trip_waits_when_every_way_is_closed(net):
     assert legs and legs[-1].waited and not trip.done
     with pytest.raises(ValueError):
         Trip(planner, 'x', '8', 0.0, 60.0)
+
+
+def test_time_dependent_plan_uses_the_forecast_of_the_block_each_link_is_reached_in(net):
+    """2-1 is fine now but forecast to jam from the next block on: the vehicle reaches it only
+    then, so the predictive plan goes round by 3-1; a jam forecast to clear before the vehicle
+    gets there is driven through (the plan on the fused state alone avoids it)."""
+    planner = RoutePlanner(net)
+    idx = net.link_index()
+    now = free_flow(net)
+    first = planner.plan('12', '8', now)
+    assert first.text() == '12-6-4-2-1-8'
+    to_node_2 = sum(now[idx[lid]] for lid in first.link_ids[:3])  # when the vehicle is at 2
+    block_s = to_node_2 / 2  # it reaches 2-1 in block 2
+    fc = np.tile(now, (4, 1))
+    fc[1:, idx['2-1']] = 2000.0
+    jam_later = TravelTimeProfile(fc, block_s)
+    r = planner.plan('12', '8', now, jam_later)
+    assert r.text() == '12-6-4-3-1-8'
+    # the ETA adds each link's cost in the block it is entered in
+    t = 0.0
+    for lid, w in zip(r.link_ids, r.link_travel_times):
+        assert w == pytest.approx(jam_later.cost(idx[lid], t, now))
+        t += w
+    assert r.eta_s == pytest.approx(t)
+    # jammed now, clear when the vehicle arrives: static avoids it, predictive goes through
+    jam_now = now.copy()
+    jam_now[idx['2-1']] = 2000.0
+    assert planner.plan('12', '8', jam_now).text() == '12-6-4-3-1-8'
+    clears = TravelTimeProfile(np.tile(now, (4, 1)), block_s)
+    assert planner.plan('12', '8', jam_now, clears).text() == '12-6-4-2-1-8'
+    # inside the block under way the fused state is used; beyond the horizon the last block
+    assert jam_later.cost(idx['2-1'], 0.0, now) == now[idx['2-1']]
+    assert jam_later.cost(idx['2-1'], 100 * block_s, now) == 2000.0
+    # no finite forecast for a link: its fused travel time
+    fc_nan = fc.copy()
+    fc_nan[:, idx['2-1']] = np.nan
+    assert planner.plan('12', '8', now, TravelTimeProfile(fc_nan, block_s)).text() == \
+        '12-6-4-2-1-8'
+
+
+def test_a_trip_replans_on_the_forecast_and_a_bad_profile_is_refused(net):
+    planner = RoutePlanner(net)
+    idx = net.link_index()
+    now = free_flow(net)
+    fc = np.tile(now, (3, 1))
+    fc[1:, idx['2-1']] = 2000.0
+    trip = Trip(planner, '12', '8', 0.0, 60.0)
+    trip.on_state(0, 0.0, now, now, TravelTimeProfile(fc, 30.0))
+    assert trip.legs[0].route.text() == '12-6-4-3-1-8'
+    with pytest.raises(ValueError, match='forecast must be'):
+        TravelTimeProfile(np.zeros(5), 300.0)
+    with pytest.raises(ValueError, match='block_s'):
+        TravelTimeProfile(fc, 0.0)
+    with pytest.raises(ValueError, match='links'):
+        planner.plan('12', '8', now, TravelTimeProfile(fc[:, :3], 300.0))
