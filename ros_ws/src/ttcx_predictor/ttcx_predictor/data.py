@@ -27,17 +27,38 @@ class Series:
     fingerprint: str = ''
     orientations: Optional[List[List[List[str]]]] = None  # per camera, per orientation: links
     network: Optional[Dict] = None
+    # [days, steps, links] space-mean speeds m/s, NaN where no vehicle was on the link (the
+    # simulated days carry them; the generic readers do not)
+    speeds: Optional[np.ndarray] = None
 
     def aggregate(self, agg_min: int) -> 'Series':
-        """Means over ``agg_min``-minute blocks (volumes stay in veh/h)."""
+        """Means over ``agg_min``-minute blocks (volumes stay in veh/h; a block's speed is the
+        mean of its known speeds, NaN when none is known)."""
         k = int(round(agg_min / self.step_min))
         if k <= 1:
             return self
         days, steps, links = self.volumes.shape
         steps -= steps % k
         v = self.volumes[:, :steps].reshape(days, steps // k, k, links).mean(axis=2)
+        sp = None
+        if self.speeds is not None:
+            blocks = self.speeds[:, :steps].reshape(days, steps // k, k, links)
+            known = np.isfinite(blocks)
+            total = np.where(known, blocks, 0.0).sum(axis=2)
+            count = known.sum(axis=2)
+            sp = np.where(count > 0, total / np.maximum(count, 1), np.nan)
         return Series(self.link_ids, self.adjacency, v, self.step_min * k, self.start_min,
-                      self.fingerprint, self.orientations, self.network)
+                      self.fingerprint, self.orientations, self.network, sp)
+
+    def lengths_and_limits(self) -> Tuple[np.ndarray, np.ndarray]:
+        """[links] link lengths [m] and speed limits [m/s] from the network description
+        (simulated days only; ValueError otherwise)."""
+        if not self.network or 'links' not in self.network:
+            raise ValueError('speeds and travel times need the network (the simulated days '
+                             'carry it; the generic readers do not)')
+        by_id = {lk['id']: lk for lk in self.network['links']}
+        return (np.array([float(by_id[i]['length_m']) for i in self.link_ids]),
+                np.array([float(by_id[i]['speed_limit']) for i in self.link_ids]))
 
 
 def adjacency_from_links(link_ids: Sequence[str], links: Sequence[Dict]) -> List[List[int]]:
@@ -56,7 +77,7 @@ def load_sim_dataset(folder: Path, days: Optional[Sequence[int]] = None) -> Seri
     if not files:
         raise FileNotFoundError(f'{folder}: no day_*.parquet files (generate them with '
                                 'python -m ttcx_sim_bridge.dataset)')
-    vols, net, fp = [], None, None
+    vols, speeds, net, fp = [], [], None, None
     for f in files:
         meta, cols = read_day(f)
         n = json.loads(meta['ttcx.network'])
@@ -66,11 +87,13 @@ def load_sim_dataset(folder: Path, days: Optional[Sequence[int]] = None) -> Seri
         elif n['fingerprint'] != fp:
             raise ValueError(f'{f}: made for another network than {files[0].name}')
         vols.append(cols['volume_vph'])
+        speeds.append(cols['speed_mps'])
     steps = min(v.shape[0] for v in vols)
     link_ids = [lk['id'] for lk in net['links']]
     return Series(link_ids, adjacency_from_links(link_ids, net['links']),
                   np.stack([v[:steps] for v in vols]).astype(np.float64), 1.0, start, fp,
-                  [c['orientations'] for c in net.get('cameras', [])], net)
+                  [c['orientations'] for c in net.get('cameras', [])], net,
+                  np.stack([v[:steps] for v in speeds]).astype(np.float64))
 
 
 def load_generic(table: Path, adjacency: Path, step_min: float = 5.0) -> Series:

@@ -1,8 +1,10 @@
 """The live predictor's forecasters behind one interface (pure Python + torch, no rclpy).
 
-``update(fused, observed, minute)`` is called once per control step with the fused state
-[links] veh/h, the observed mask [links] and the minute of day at the step's end;
-``forecast(horizon)`` returns [horizon, links] veh/h at the model's step (``step_min``);
+``update(fused, observed, minute, speeds=None)`` is called once per control step with the fused
+state [links] veh/h, the observed mask [links], the minute of day at the step's end and the
+speeds the cameras measured this step [links] m/s (NaN: not seen, or no vehicle);
+``forecast(horizon)`` returns [horizon, links] veh/h at the model's step (``step_min``) and, when
+the checkpoint has the speed head, leaves [horizon, links] m/s in ``speed_forecast`` (else None);
 ``history_steps`` counts model steps of history.
 """
 
@@ -141,12 +143,17 @@ class STGPForecaster:
         self.norm = Normalizer.from_dict(ckpt['norm'])
         # the checkpoint says how it was trained: fed the fused state where unobserved, or zeros
         self.fused_input = bool((ckpt.get('inputs') or {}).get('fused', False))
+        self.has_speed = bool(ckpt['config'].get('speed_head', False))
+        self.speed_norm = Normalizer.from_dict(ckpt['speed_norm']) if self.has_speed else None
+        self.speed_forecast: Optional[np.ndarray] = None  # [K, links] m/s after forecast()
         self.horizon = self.model.horizon
         self.step_min = float(ckpt['step_min'])
         self.per_step = max(1, int(round(self.step_min / control_step_min)))
         n = len(link_ids)
         self._sum, self._seen, self._count = np.zeros(n), np.zeros(n), 0
         self._fsum, self._fcount = np.zeros(n), np.zeros(n)  # fused values (fused_input)
+        self._ssum, self._sseen = np.zeros(n), np.zeros(n)  # measured speeds (speed head)
+        self.speeds: List[np.ndarray] = []  # per model step: [links] m/s (NaN unknown)
         self.values: List[np.ndarray] = []  # per model step: [links] veh/h (0 where unseen)
         self.masks: List[np.ndarray] = []
         self.minutes: List[float] = []
@@ -160,8 +167,14 @@ class STGPForecaster:
     def warmup(self) -> bool:
         return self.history_steps < self.horizon
 
-    def update(self, fused: np.ndarray, observed: np.ndarray, minute: float):
+    def update(self, fused: np.ndarray, observed: np.ndarray, minute: float,
+               speeds: Optional[np.ndarray] = None):
         self.persistence.update(fused)
+        if speeds is not None:
+            sp = np.asarray(speeds, dtype=np.float64)
+            known = np.isfinite(sp)
+            self._ssum += np.where(known, sp, 0.0)
+            self._sseen += known
         obs = np.asarray(observed, dtype=bool)
         self._sum += np.where(obs, np.nan_to_num(fused), 0.0)
         self._seen += obs
@@ -179,15 +192,19 @@ class STGPForecaster:
         self.values.append(np.where(seen, self._sum / np.maximum(self._seen, 1), other))
         self.masks.append(seen)
         self.minutes.append(float(minute))
-        self.values, self.masks, self.minutes = (self.values[-self.horizon:],
-                                                 self.masks[-self.horizon:],
-                                                 self.minutes[-self.horizon:])
+        sp = np.where(self._sseen > 0, self._ssum / np.maximum(self._sseen, 1), np.nan)
+        self.speeds.append(sp)
+        self.values, self.masks, self.minutes, self.speeds = (
+            self.values[-self.horizon:], self.masks[-self.horizon:],
+            self.minutes[-self.horizon:], self.speeds[-self.horizon:])
         self._sum[:], self._seen[:], self._count = 0.0, 0.0, 0
         self._fsum[:], self._fcount[:] = 0.0, 0.0
+        self._ssum[:], self._sseen[:] = 0.0, 0.0
         self.history_steps += 1
 
     def forecast(self, horizon: Optional[int] = None) -> np.ndarray:
         horizon = horizon or self.horizon
+        self.speed_forecast = None
         if not self.values:
             self.forecast_start_min = float('nan')
             return self.persistence.forecast(horizon)
@@ -199,11 +216,25 @@ class STGPForecaster:
         z = self.norm.encode(np.array(vals))
         if not self.fused_input:
             z = np.where(np.array(masks), z, 0.0)
-        x = np.stack([z, np.array(masks, dtype=np.float64)], axis=-1)[None]
+        feats = [z, np.array(masks, dtype=np.float64)]
+        if self.has_speed:
+            sp = np.array([self.speeds[0]] * pad + self.speeds)
+            known = np.isfinite(sp)
+            zs = self.speed_norm.encode(np.nan_to_num(sp))
+            if self.fused_input:  # the last known speed where none was measured (as trained)
+                from .data import persistence_fill
+                zs = persistence_fill(zs[None], known[None], np.zeros(zs.shape[1]))[0]
+            else:
+                zs = np.where(known, zs, 0.0)
+            feats += [zs, known.astype(np.float64)]
+        x = np.stack(feats, axis=-1)[None]
         fut = mins[-1] + self.step_min * (np.arange(k) + 1)
         self.forecast_start_min = float(mins[-1])
         t = lambda a: torch.as_tensor(a, dtype=torch.float32)  # noqa: E731
         out = self.model.predict(t(x), t(time_features(np.array(mins)))[None],
                                  t(time_features(fut))[None])[0].numpy()
+        if self.has_speed:
+            self.speed_forecast = np.maximum(self.speed_norm.decode(out[..., 1]), 0.0)[:horizon]
+            out = out[..., 0]
         vph = np.maximum(self.norm.decode(out), 0.0)
         return vph[:horizon]

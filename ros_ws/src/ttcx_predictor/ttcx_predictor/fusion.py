@@ -39,7 +39,7 @@ class PersistenceForecaster:
         self.last = np.full(num_links, np.nan)
         self.history_steps = 0
 
-    def update(self, fused: np.ndarray, observed=None, minute=None) -> None:
+    def update(self, fused: np.ndarray, observed=None, minute=None, speeds=None) -> None:
         self.last = np.where(np.isfinite(fused), fused, self.last)
         self.history_steps += 1
 
@@ -144,23 +144,40 @@ class StepAssembler:
 
 
 class SpeedFusion:
-    """Fused speeds and travel times: the observed speed where a camera saw vehicles this step,
-    the last observed speed elsewhere, the speed limit before any; travel time = length / speed
-    (speeds floored at ``min_speed`` so a standing queue gives a long, finite time)."""
+    """Fused speeds and travel times: the observed speed where a camera saw vehicles this step;
+    elsewhere the forecast speed for this block when one is given, else the last observed speed,
+    the speed limit before any; travel time = length / speed (speeds floored at ``min_speed``
+    so a standing queue gives a long, finite time). A link whose last observed speed is below
+    ``min_speed`` (a closed road or a standing queue as a camera saw it) keeps it until a camera
+    sees it moving: a forecast does not reopen it."""
 
     def __init__(self, lengths_m: Sequence[float], speed_limits: Sequence[float],
                  min_speed: float = 0.5):
         self.lengths = np.asarray(lengths_m, dtype=np.float64)
         self.last = np.asarray(speed_limits, dtype=np.float64).copy()
         self.min_speed = min_speed
+        self.measured = np.full(len(self.lengths), np.nan)  # this step's measured speeds
 
-    def update(self, observations: Mapping[str, Observation]) -> Tuple[np.ndarray, np.ndarray]:
-        """:return: (speeds [links] m/s, travel times [links] s) for this step."""
+    def update(self, observations: Mapping[str, Observation],
+               forecast: Optional[np.ndarray] = None) -> Tuple[np.ndarray, np.ndarray]:
+        """:param forecast: [links] forecast speeds m/s for this step's block (NaN: none)
+        :return: (speeds [links] m/s, travel times [links] s) for this step; ``measured`` holds
+        the speeds the cameras measured this step (NaN elsewhere)."""
+        self.measured = np.full(len(self.lengths), np.nan)
         for _, obs in sorted(observations.items()):
             if obs.slewing:
                 continue
             for i, v in obs.speeds.items():
                 if np.isfinite(v):
                     self.last[i] = v
+                    self.measured[i] = v
         speeds = self.last.copy()
+        if forecast is not None:
+            fc = np.asarray(forecast, dtype=np.float64)
+            use = ~np.isfinite(self.measured) & np.isfinite(fc) & (self.last >= self.min_speed)
+            speeds[use] = fc[use]
         return speeds, self.lengths / np.maximum(speeds, self.min_speed)
+
+    def travel_times(self, speeds: np.ndarray) -> np.ndarray:
+        """length / speed with the ``min_speed`` floor (any shape ending in [links])."""
+        return self.lengths / np.maximum(np.asarray(speeds, dtype=np.float64), self.min_speed)

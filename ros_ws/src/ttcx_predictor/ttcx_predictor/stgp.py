@@ -220,21 +220,31 @@ class STGP(nn.Module):
     :param in_features: features per link and step: the normalised value and the observed mask
     :param directions: graph convolution over the downstream graph only (1, the paper's A) or
         both directions (2); :param spatial_attention: add multi-head attention over links
+    :param speed_head: a second output head, link speeds (normalised), read from the same
+        decoder state; the inputs then carry 4 features per link and step: volume, its mask,
+        speed, its mask (a speed is known where a camera saw vehicles). ``forward`` and
+        ``predict`` return [b, K, n, 2] (volume, speed) instead of [b, K, n]
     """
 
     CONFIG_KEYS = ('horizon', 'd_model', 'heads', 'layers', 'kernel', 'dropout', 'in_features',
-                   'time_features', 'directions', 'spatial_attention')
+                   'time_features', 'directions', 'spatial_attention', 'speed_head')
 
     def __init__(self, adjacency, horizon: int = 12, d_model: int = 64, heads: int = 8,
                  layers: int = 2, kernel: int = 3, dropout: float = 0.1, in_features: int = 2,
-                 time_features: int = 2, directions: int = 1, spatial_attention: bool = False):
+                 time_features: int = 2, directions: int = 1, spatial_attention: bool = False,
+                 speed_head: bool = False):
         super().__init__()
+        if speed_head and in_features != 4:
+            raise ValueError(f'speed_head needs in_features 4 (volume, mask, speed, mask), got '
+                             f'{in_features}')
         self.horizon = horizon
         self.n_links = len(adjacency)
         self.config = dict(horizon=horizon, d_model=d_model, heads=heads, layers=layers,
                            kernel=kernel, dropout=dropout, in_features=in_features,
                            time_features=time_features, directions=directions,
                            spatial_attention=bool(spatial_attention))
+        if speed_head:  # only then in the configuration: older checkpoints are unchanged
+            self.config['speed_head'] = True
         self.embed_x = nn.Linear(in_features + time_features, d_model)
         self.embed_y = nn.Linear(1 + time_features, d_model)
         self.link_embedding = nn.Parameter(torch.zeros(self.n_links, d_model))
@@ -245,6 +255,7 @@ class STGP(nn.Module):
         self.decoder = nn.ModuleList(DecoderLayer(d_model, heads, adjacency, kernel, dropout,
                                                   *extra) for _ in range(layers))
         self.head = nn.Linear(d_model, 1)
+        self.speed_head = nn.Linear(d_model, 1) if speed_head else None
         self._fast = {}  # (batch, decoder length) -> traced, frozen forward (inference only)
         self.reset_parameters()
 
@@ -257,7 +268,8 @@ class STGP(nn.Module):
         import warnings
         self.eval()
         n, k = self.n_links, self.horizon
-        x, xt = torch.zeros(batch, k, n, 2), torch.zeros(batch, k, 2)
+        x = torch.zeros(batch, k, n, self.config['in_features'])
+        xt = torch.zeros(batch, k, 2)
         with torch.no_grad(), warnings.catch_warnings():
             warnings.simplefilter('ignore')
             for length in range(1, k + 1):
@@ -277,7 +289,7 @@ class STGP(nn.Module):
         :param x_time: [b, K, 2] time of day of each past step (sin, cos)
         :param y_in: [b, K, n, 1] decoder input: the last past value, then targets shifted by 1
         :param y_time: [b, K, 2] time of day of each future step
-        :return: [b, K, n] normalised forecast
+        :return: [b, K, n] normalised forecast; with the speed head [b, K, n, 2] (volume, speed)
         """
         k = x.shape[1]
         n = x.shape[2]
@@ -291,6 +303,8 @@ class STGP(nn.Module):
             self.step_embedding[k:k + y_in.shape[1], None, :]
         for layer in self.decoder:
             g = layer(g, h)
+        if self.speed_head is not None:
+            return torch.cat([self.head(g), self.speed_head(g)], -1)
         return self.head(g).squeeze(-1)
 
     @torch.no_grad()
@@ -299,7 +313,8 @@ class STGP(nn.Module):
         """Auto-regressive inference: each forecast step feeds the next.
 
         :param x: [b, K, n, 2]; :param x_time: [b, K, 2]; :param y_time: [b, K, 2]
-        :return: [b, steps, n] normalised forecast
+        :return: [b, steps, n] normalised forecast ([b, steps, n, 2] with the speed head; only
+            the volume is fed back to the decoder)
         """
         steps = steps or self.horizon
         last = x[:, -1:, :, :1]  # the latest (fused) value starts the decoder
@@ -308,5 +323,6 @@ class STGP(nn.Module):
         for s in range(steps):
             fwd = self._fast.get((x.shape[0], s + 1), self.forward)
             out = fwd(x, x_time, y_in, y_time[:, :s + 1])
-            y_in = torch.cat([last, out[..., None]], dim=1)[:, :s + 2]
+            vol = out[..., 0] if self.speed_head is not None else out
+            y_in = torch.cat([last, vol[..., None]], dim=1)[:, :s + 2]
         return out

@@ -42,12 +42,54 @@ def build_windows(series: Series, days: List[int], norm: Normalizer, horizon: in
     return (np.stack(xs), np.stack(ys), np.stack(xts), np.stack(yts))
 
 
+def speed_normalizer(series: Series, days: List[int]) -> Normalizer:
+    """Speeds to [-1, 1] per link: 0 m/s -> -1, the link's highest speed on the training days
+    -> 1 (its speed limit when it never had a vehicle), so a standing queue and free flow are
+    the ends of the range on every link whatever its limit."""
+    if series.speeds is None:
+        raise ValueError('the speed head needs speeds: the simulated days carry them '
+                         '(--data); the generic tables do not')
+    sp = series.speeds[days].reshape(-1, series.speeds.shape[-1])
+    known = np.isfinite(sp)
+    top = np.where(known, sp, -np.inf).max(axis=0)
+    try:
+        _, limits = series.lengths_and_limits()
+    except ValueError:
+        limits = np.ones(sp.shape[1])
+    hi = np.where(np.isfinite(top) & (top > 0.5), top, limits)
+    return Normalizer(np.zeros_like(hi), hi)
+
+
+def build_speed_windows(series: Series, days: List[int], snorm: Normalizer, horizon: int):
+    """(x [w, K, n], y [w, K, n]) normalised speeds (NaN: unknown) of the windows that
+    ``build_windows`` makes from the same days, in the same order."""
+    xs, ys = [], []
+    for d in days:
+        z = snorm.encode(series.speeds[d])
+        for _, x, y, _, _ in day_windows(z, series.start_min, series.step_min, horizon):
+            xs.append(x)
+            ys.append(y)
+    return np.stack(xs), np.stack(ys)
+
+
+def speed_inputs(sx: np.ndarray, mask: np.ndarray, fused: bool) -> Tuple[np.ndarray, np.ndarray]:
+    """The speed input features: (values, known) [b, K, n]: a speed is known where the camera
+    mask saw the link and it had vehicles; elsewhere 0, or with ``fused`` the last known speed
+    of the window (what the live fused state holds)."""
+    known = mask & np.isfinite(sx)
+    vals = persistence_fill(np.nan_to_num(sx), known, np.zeros(sx.shape[2])) if fused else \
+        np.where(known, sx, 0.0)
+    return vals, known
+
+
 def make_batch(x, y, xt, yt, series: Series, rng: np.random.Generator, masked: bool = True,
-               inputs: Optional[Dict] = None):
+               inputs: Optional[Dict] = None, speed=None):
     """Tensors for one batch: inputs carry camera-style masks (unobserved values are 0 with
     mask 0, or with ``inputs['fused']`` the last fused value, as the live predictor feeds back
     the fused state), targets are the full truth. ``inputs['minutes_per_step']`` > 1 draws the
-    masks per control step and ORs them per model step (what the live predictor sees)."""
+    masks per control step and ORs them per model step (what the live predictor sees).
+    ``speed`` = (sx, sy) normalised speed windows (NaN unknown): the inputs get the speed and
+    its mask as features 3 and 4, and the speed target and its known-mask are returned too."""
     inputs = inputs or {}
     b, k, n = x.shape
     mps = int(inputs.get('minutes_per_step', 1))
@@ -56,23 +98,43 @@ def make_batch(x, y, xt, yt, series: Series, rng: np.random.Generator, masked: b
                      for _ in range(b)]) if masked else np.ones((b, k, n), dtype=bool)
     vals = persistence_fill(x, mask, np.zeros(n)) if inputs.get('fused') else \
         np.where(mask, x, 0.0)
-    xin = np.stack([vals, mask.astype(np.float64)], axis=-1)
+    feats = [vals, mask.astype(np.float64)]
+    if speed is not None:
+        svals, sknown = speed_inputs(speed[0], mask, bool(inputs.get('fused')))
+        feats += [svals, sknown.astype(np.float64)]
+    xin = np.stack(feats, axis=-1)
     y_in = np.concatenate([xin[:, -1:, :, :1], y[:, :-1, :, None]], axis=1)
     t = lambda a: torch.as_tensor(a, dtype=torch.float32)  # noqa: E731
-    return t(xin), t(xt), t(y_in), t(yt), t(y)
+    if speed is None:
+        return t(xin), t(xt), t(y_in), t(yt), t(y)
+    sy = speed[1]
+    return (t(xin), t(xt), t(y_in), t(yt), t(y), t(np.nan_to_num(sy)),
+            t(np.isfinite(sy).astype(np.float64)))
 
 
-def evaluate(model, data, series, rng, batch: int, inputs: Optional[Dict] = None) -> float:
+def batch_loss(model, batch) -> Tuple[torch.Tensor, float]:
+    """MSE of the volumes, plus with the speed head the MSE of the speeds over the cells whose
+    speed is known (no vehicle, no speed: masked out). :return: (loss, speed part)"""
+    out = model(*batch[:4])
+    if len(batch) == 5:
+        return torch.mean((out - batch[4]) ** 2), 0.0
+    vol = torch.mean((out[..., 0] - batch[4]) ** 2)
+    known = batch[6]
+    sp = torch.sum(known * (out[..., 1] - batch[5]) ** 2) / known.sum().clamp(min=1.0)
+    return vol + sp, float(sp.detach())
+
+
+def evaluate(model, data, series, rng, batch: int, inputs: Optional[Dict] = None,
+             speed=None) -> float:
     model.eval()
     x, y, xt, yt = data
     losses = []
     with torch.no_grad():
         for i in range(0, len(x), batch):
-            xin, xtt, y_in, ytt, target = make_batch(x[i:i + batch], y[i:i + batch],
-                                                     xt[i:i + batch], yt[i:i + batch],
-                                                     series, rng, inputs=inputs)
-            losses.append(torch.mean((model(xin, xtt, y_in, ytt) - target) ** 2).item()
-                          * len(xin))
+            sl = slice(i, i + batch)
+            b = make_batch(x[sl], y[sl], xt[sl], yt[sl], series, rng, inputs=inputs,
+                           speed=None if speed is None else (speed[0][sl], speed[1][sl]))
+            losses.append(batch_loss(model, b)[0].item() * len(b[0]))
     return sum(losses) / len(x)
 
 
@@ -80,10 +142,13 @@ def train(series: Series, out: Path, epochs: int = 30, patience: int = 5, batch:
           lr: float = 1e-3, seed: int = 0, horizon: int = 12, d_model: int = 64, heads: int = 8,
           layers: int = 2, max_windows: Optional[int] = None, progress: bool = True,
           source: str = '', split=(6, 2, 2), directions: int = 1,
-          spatial_attention: bool = False, inputs: Optional[Dict] = None) -> Dict:
+          spatial_attention: bool = False, inputs: Optional[Dict] = None,
+          speed_head: bool = False) -> Dict:
     """Train STGP on ``series`` and write the checkpoint ``out``. ``inputs``: how the inputs are
     made, stored in the checkpoint for the live forecaster: ``fused`` (feed the fused state, not
-    zeros, where unobserved) and ``minutes_per_step`` (masks drawn per control step)."""
+    zeros, where unobserved) and ``minutes_per_step`` (masks drawn per control step).
+    ``speed_head``: also forecast link speeds (``series.speeds`` needed; the loss adds the
+    speed MSE over known cells; the checkpoint stores ``speed_norm``)."""
     inputs = {'fused': False, 'minutes_per_step': 1, **(inputs or {})}
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
@@ -91,11 +156,16 @@ def train(series: Series, out: Path, epochs: int = 30, patience: int = 5, batch:
     norm = Normalizer.fit(series.volumes[tr_days])
     train_data = build_windows(series, tr_days, norm, horizon)
     val_data = build_windows(series, va_days, norm, horizon)
+    snorm = speed_normalizer(series, tr_days) if speed_head else None
+    train_sp = build_speed_windows(series, tr_days, snorm, horizon) if speed_head else None
+    val_sp = build_speed_windows(series, va_days, snorm, horizon) if speed_head else None
     if max_windows and len(train_data[0]) > max_windows:
         pick = np.sort(rng.choice(len(train_data[0]), max_windows, replace=False))
         train_data = tuple(a[pick] for a in train_data)
+        train_sp = None if train_sp is None else tuple(a[pick] for a in train_sp)
+    extra = dict(in_features=4, speed_head=True) if speed_head else {}
     model = STGP(series.adjacency, horizon=horizon, d_model=d_model, heads=heads, layers=layers,
-                 directions=directions, spatial_attention=spatial_attention)
+                 directions=directions, spatial_attention=spatial_attention, **extra)
     opt = torch.optim.Adam(model.parameters(), lr=lr)
     best, best_state, stale, history = float('inf'), None, 0, []
     bar = None
@@ -107,19 +177,23 @@ def train(series: Series, out: Path, epochs: int = 30, patience: int = 5, batch:
         model.train()
         order = rng.permutation(len(train_data[0]))
         te = time.monotonic()
-        total = 0.0
+        total, total_sp = 0.0, 0.0
         for i in range(0, len(order), batch):
             idx = order[i:i + batch]
-            xin, xtt, y_in, ytt, target = make_batch(*(a[idx] for a in train_data), series, rng,
-                                                     inputs=inputs)
-            loss = torch.mean((model(xin, xtt, y_in, ytt) - target) ** 2)
+            b = make_batch(*(a[idx] for a in train_data), series, rng, inputs=inputs,
+                           speed=None if train_sp is None else tuple(a[idx] for a in train_sp))
+            loss, sp = batch_loss(model, b)
             opt.zero_grad()
             loss.backward()
             opt.step()
             total += loss.item() * len(idx)
-        val = evaluate(model, val_data, series, np.random.default_rng(seed + 1), batch, inputs)
+            total_sp += sp * len(idx)
+        val = evaluate(model, val_data, series, np.random.default_rng(seed + 1), batch, inputs,
+                       val_sp)
         history.append({'epoch': epoch + 1, 'train_mse': total / len(order), 'val_mse': val,
                         'epoch_s': time.monotonic() - te})
+        if speed_head:
+            history[-1]['train_speed_mse'] = total_sp / len(order)
         if bar:
             bar.set_postfix(train=f'{total / len(order):.4f}', val=f'{val:.4f}')
             bar.update(1)
@@ -142,6 +216,8 @@ def train(series: Series, out: Path, epochs: int = 30, patience: int = 5, batch:
                         'history': history, 'days': {'train': tr_days, 'val': va_days,
                                                      'test': te_days},
                         'source': source, 'wall_s': time.monotonic() - t0}}
+    if speed_head:
+        ckpt['speed_norm'] = snorm.to_dict()
     out.parent.mkdir(parents=True, exist_ok=True)
     torch.save(ckpt, out)
     return ckpt
@@ -185,6 +261,17 @@ def read_checkpoint(path: Path) -> Dict:
     if len(ckpt['adjacency']) != n or any(len(r) != n for r in ckpt['adjacency']) or \
             any(len(ckpt['norm'].get(k, ())) != n for k in ('lo', 'hi')):
         raise ValueError(f'{path}: adjacency / normalisation sizes do not match its {n} links')
+    if 'speed_head' in ckpt['config'] and not isinstance(ckpt['config']['speed_head'], bool):
+        raise ValueError(f'{path}: configuration speed_head must be true or false')
+    if ckpt['config'].get('speed_head'):
+        sn = ckpt.get('speed_norm')
+        if not isinstance(sn, dict) or any(
+                not isinstance(sn.get(k), list) or len(sn[k]) != n for k in ('lo', 'hi')):
+            raise ValueError(f'{path}: a speed-head checkpoint needs speed_norm with lo and hi '
+                             f'for each of its {n} links')
+        hi, lo = np.asarray(sn['hi'], dtype=float), np.asarray(sn['lo'], dtype=float)
+        if not (np.isfinite(hi).all() and np.isfinite(lo).all() and (hi > lo).all()):
+            raise ValueError(f'{path}: speed_norm: hi must be finite and above lo on every link')
     return ckpt
 
 
@@ -232,6 +319,8 @@ def main(argv=None) -> int:
                     help='unobserved inputs carry the last fused value (live: the forecast)')
     ap.add_argument('--mask-minutes', type=int, default=1,
                     help='control steps per model step the masks are drawn over (live: 5)')
+    ap.add_argument('--speed-head', action='store_true',
+                    help='a second head forecasting link speeds (simulated days: --data)')
     ap.add_argument('--split', default='6,2,2', help='train:val:test days (paper: 6,2,2)')
     ap.add_argument('--max-windows', type=int, help='subsample training windows (quick runs)')
     ap.add_argument('--threads', type=int, default=0, help='torch threads (0: torch default)')
@@ -251,11 +340,15 @@ def main(argv=None) -> int:
         print(f'train: {e}', file=sys.stderr)
         return 2
     series = series.aggregate(a.agg_min)
+    if a.speed_head and series.speeds is None:
+        print('train: --speed-head needs speeds: only the simulated days (--data) carry them',
+              file=sys.stderr)
+        return 2
     ckpt = train(series, a.out, a.epochs, a.patience, a.batch, a.lr, a.seed, a.horizon,
                  a.d_model, a.heads, a.layers, a.max_windows, not a.no_progress,
                  str(a.data or a.table or a.matrix or a.npz), split, a.directions,
                  a.spatial_attention, {'fused': a.fused_input,
-                                       'minutes_per_step': a.mask_minutes})
+                                       'minutes_per_step': a.mask_minutes}, a.speed_head)
     t = ckpt['trained']
     print(json.dumps({'out': str(a.out), 'epochs': t['epochs'], 'best_val_mse': t['best_val_mse'],
                       'median_epoch_s': float(np.median([h['epoch_s'] for h in t['history']])),
