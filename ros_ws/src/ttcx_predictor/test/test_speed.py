@@ -173,3 +173,39 @@ def test_without_the_head_speeds_are_the_last_observed_as_before(models):
     assert all(o.speed_forecast is None for o in outs) and core.speed_block is None
     unseen = [i for i in range(19) if i not in seen]
     assert np.allclose(outs[-1].speeds[unseen], [net.links[i].speed_limit for i in unseen])
+
+
+def test_evaluate_scores_speeds_and_travel_times_against_persistence(models, tmp_path):
+    from ttcx_predictor.evaluate import run
+    _, s, speed, plain = models
+    res = run(s, speed, tmp_path / 'eval', horizons=(5, 15))
+    names = {'stgp (speed head)', 'persistence (last observed)', 'historical average'}
+    for setting in ('fully observed', 'camera-masked'):
+        for unit in ('speed [m/s]', 'travel time [s]'):
+            part = res[f'{unit}, {setting}']
+            assert set(part) == names and set(part['stgp (speed head)']) == {5, 15}
+            assert all(np.isfinite(m['mae']) and m['mae'] >= 0 and np.isfinite(m['mape'])
+                       for by_h in part.values() for m in by_h.values())
+        assert 'stgp' in res[setting]  # the volumes are scored as before
+    # persistence fully observed: the last known speed of each link in the window (the
+    # training days' mean before any), scored where the true speed is known
+    sp, k = s.speeds, K
+    mean = np.nanmean(sp[0], axis=0)
+    errs = []
+    for t in range(k, sp.shape[1] - k + 1):
+        last = mean.copy()
+        for x in sp[2, t - k:t]:
+            last = np.where(np.isfinite(x), x, last)
+        truth = sp[2, t]
+        errs.append(np.abs(last - truth)[np.isfinite(truth)])
+    assert res['speed [m/s], fully observed']['persistence (last observed)'][5]['mae'] == \
+        pytest.approx(np.concatenate(errs).mean(), rel=1e-6)
+    assert (tmp_path / 'eval' / 'eval_speed.png').is_file()
+    assert '| stgp (speed head) |' in (tmp_path / 'eval' / 'eval.md').read_text()
+    plain_res = run(s, plain, tmp_path / 'eval2', horizons=(5,))
+    assert not any(k.startswith(('speed', 'travel')) for k in plain_res)
+    assert not (tmp_path / 'eval2' / 'eval_speed.png').exists()
+    no_speeds = Series(s.link_ids, s.adjacency, s.volumes, s.step_min, s.start_min,
+                       s.fingerprint, network=s.network)
+    with pytest.raises(ValueError, match='forecasts speeds: the data must carry them'):
+        run(no_speeds, speed, tmp_path / 'eval3')

@@ -10,6 +10,13 @@ what STGP adds with the graph and attention). Reported: MAE, RMSE [veh/h] and MA
 true volume >= 50 veh/h) at 5, 15, 30 and 60 min ahead, with every link observed, and under
 camera-style masks (each of the 6 cameras holds one random orientation per step). Writes
 ``eval.md``, ``eval.csv`` and ``eval.png``.
+
+A checkpoint with the speed head (``train --speed-head``) is also scored on speeds [m/s] and
+travel times [s] (length / max(speed, 0.5 m/s), as the fused state computes them), over the
+cells whose true speed is known (vehicles on the link), against persistence (the last speed
+observed in the window: what the fused state uses without the head) and the historical average:
+MAE, RMSE and MAPE (speeds: true speed >= 1 m/s; travel times: every known cell) in the same
+settings; ``eval_speed.png``.
 """
 
 import argparse
@@ -25,7 +32,7 @@ from torch import nn
 
 from .data import add_data_arguments, camera_mask, load_from_arguments, load_sim_dataset
 from .data import Normalizer, persistence_fill, Series
-from .train import build_windows, load_checkpoint
+from .train import build_speed_windows, build_windows, load_checkpoint, speed_inputs
 
 HORIZONS_MIN = (5, 15, 30, 60)
 
@@ -76,8 +83,15 @@ def train_mlp(series, train_data, seed, epochs=15, batch=64):
     return model.eval()
 
 
+SPEED_MAPE_MIN = 1.0  # m/s: speed MAPE over cells at least this fast (a queue's 0 m/s: no ratio)
+MIN_SPEED = 0.5  # m/s: the fused state's floor for travel times (fusion.SpeedFusion)
+
+
 def metrics(pred: np.ndarray, truth: np.ndarray, mape_min: float = 50.0) -> Dict[str, float]:
-    """MAE, RMSE and MAPE (over the cells whose truth is >= ``mape_min``)."""
+    """MAE, RMSE and MAPE (over the cells whose truth is >= ``mape_min``); cells whose truth
+    is NaN (an unknown speed) are left out."""
+    known = np.isfinite(truth)
+    pred, truth = pred[known], truth[known]
     err = pred - truth
     big = truth >= mape_min
     return {'mae': float(np.abs(err).mean()), 'rmse': float(np.sqrt((err ** 2).mean())),
@@ -114,6 +128,24 @@ def run(data, model_path: Path, out: Path, seed: int = 0, mape_min: float = 50.0
     truth = norm.decode(y)
     step_min = series.step_min
     results = {}
+    speed = None
+    if ckpt['config'].get('speed_head'):
+        if series.speeds is None:
+            raise ValueError(f'{model_path} forecasts speeds: the data must carry them (--data)')
+        snorm = Normalizer.from_dict(ckpt['speed_norm'])
+        sx, sy = build_speed_windows(series, test_days, snorm, k)
+        lengths, _ = series.lengths_and_limits()
+        train_sp = series.speeds[days['train']]
+        import warnings
+        with warnings.catch_warnings():  # a link without vehicles on some step: NaN, kept
+            warnings.simplefilter('ignore', RuntimeWarning)
+            mean_sp = np.nanmean(train_sp.reshape(-1, train_sp.shape[-1]), axis=0)
+            hist_sp = np.nanmean(train_sp, axis=0)  # [steps, links]
+        mean_sp = np.where(np.isfinite(mean_sp), mean_sp, snorm.hi)
+        hist_sp = np.where(np.isfinite(hist_sp), hist_sp, mean_sp)
+        speed = {'x': sx, 'truth': snorm.decode(sy), 'norm': snorm, 'lengths': lengths,
+                 'fallback': snorm.encode(mean_sp),
+                 'ha': np.stack([hist_sp[t:t + k] for t in starts])}
     settings = [('fully observed', False, 1), ('camera-masked', True, 1)]
     if series.orientations:  # what the live predictor sees: orientations per control step
         settings.append(('camera-masked, per-minute orientations', True,
@@ -124,13 +156,18 @@ def run(data, model_path: Path, out: Path, seed: int = 0, mape_min: float = 50.0
         z, m = masked_inputs(x, series, rng, masked, mps)
         preds = {}
         zin = persistence_fill(x, m, np.zeros(x.shape[2])) if fused_input else z
+        feats = [zin, m.astype(np.float64)]
+        if speed is not None:
+            svals, sknown = speed_inputs(speed['x'], m, fused_input)
+            feats += [svals, sknown.astype(np.float64)]
         with torch.no_grad():
-            xin = torch.as_tensor(np.stack([zin, m.astype(np.float64)], -1),
-                                  dtype=torch.float32)
+            xin = torch.as_tensor(np.stack(feats, -1), dtype=torch.float32)
             tt = lambda a: torch.as_tensor(a, dtype=torch.float32)  # noqa: E731
             out_stgp = np.concatenate([model.predict(xin[i:i + 64], tt(xt[i:i + 64]),
                                                      tt(yt[i:i + 64])).numpy()
                                        for i in range(0, len(x), 64)])
+            if speed is not None:
+                out_speed, out_stgp = out_stgp[..., 1], out_stgp[..., 0]
             preds['stgp'] = norm.decode(out_stgp)
             preds['mlp (no graph)'] = norm.decode(mlp(tt(z), tt(m), tt(xt[:, -1])).numpy())
         last = np.zeros_like(z[:, 0])
@@ -146,8 +183,33 @@ def run(data, model_path: Path, out: Path, seed: int = 0, mape_min: float = 50.0
                                           truth[:, int(h / step_min) - 1], mape_min)
                                for h in horizons if 1 <= int(h / step_min) <= k}
                         for name, p in preds.items()}
+        if speed is not None:
+            sp_preds = speed_predictions(speed, out_speed, m, k)
+            for unit, f, mmin in (('speed [m/s]', lambda v: v, SPEED_MAPE_MIN),
+                                  ('travel time [s]', lambda v: speed['lengths'] / np.maximum(
+                                      v, MIN_SPEED), 0.0)):
+                truth_u = f(speed['truth'])
+                results[f'{unit}, {key}'] = {
+                    name: {h: metrics(f(p[:, int(h / step_min) - 1]),
+                                      truth_u[:, int(h / step_min) - 1], mmin)
+                           for h in horizons if 1 <= int(h / step_min) <= k}
+                    for name, p in sp_preds.items()}
     write(out, results, {'test_days': test_days, 'windows': len(x), 'model': str(model_path)})
     return results
+
+
+def speed_predictions(speed: Dict, out_speed: np.ndarray, m: np.ndarray, k: int) -> Dict:
+    """m/s [windows, K, links] of the speed head, persistence (the last speed the mask ``m``
+    saw in the window; the training mean before any) and the historical average."""
+    snorm, sx = speed['norm'], speed['x']
+    known = m & np.isfinite(sx)
+    last = np.broadcast_to(speed['fallback'], sx[:, 0].shape).copy()
+    for t in range(k):
+        last = np.where(known[:, t], sx[:, t], last)
+    return {'stgp (speed head)': np.maximum(snorm.decode(out_speed), 0.0),
+            'persistence (last observed)': np.maximum(
+                snorm.decode(np.repeat(last[:, None], k, axis=1)), 0.0),
+            'historical average': speed['ha']}
 
 
 def write(out: Path, results: Dict, info: Dict):
@@ -168,9 +230,10 @@ def write(out: Path, results: Dict, info: Dict):
         lines += [f'## {setting}', '', '| model | ' + ' | '.join(
             f'{h} min MAE / RMSE / MAPE' for h in hs) + ' |',
             '| --- |' + ' --- |' * len(hs)]
+        d = 2 if setting.startswith('speed') else 1  # m/s: two decimals
         for name, by_h in models.items():
             lines.append(f'| {name} | ' + ' | '.join(
-                f'{m["mae"]:.1f} / {m["rmse"]:.1f} / {100 * m["mape"]:.1f} %'
+                f'{m["mae"]:.{d}f} / {m["rmse"]:.{d}f} / {100 * m["mape"]:.1f} %'
                 for m in by_h.values()) + ' |')
         lines.append('')
     (out / 'eval.md').write_text('\n'.join(lines))
@@ -178,17 +241,26 @@ def write(out: Path, results: Dict, info: Dict):
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
-    fig, axes = plt.subplots(1, len(results), figsize=(5.5 * len(results), 4), sharey=True)
-    for ax, (setting, models) in zip(axes, results.items()):
-        for name, by_h in models.items():
-            ax.plot(list(by_h), [m['mae'] for m in by_h.values()], marker='o', label=name)
-        ax.set_title(setting)
-        ax.set_xlabel('minutes ahead')
-    axes[0].set_ylabel('MAE')
-    axes[0].legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out / 'eval.png', dpi=90)
-    plt.close(fig)
+    speedy = ('speed', 'travel time')
+    for name, part in (('eval.png', {s: m for s, m in results.items()
+                                      if not s.startswith(speedy)}),
+                       ('eval_speed.png', {s: m for s, m in results.items()
+                                           if s.startswith(speedy)})):
+        if not part:
+            continue
+        fig, axes = plt.subplots(1, len(part), figsize=(5.5 * len(part), 4),
+                                 sharey=name == 'eval.png', squeeze=False)
+        axes = axes[0]
+        for ax, (setting, models) in zip(axes, part.items()):
+            for model, by_h in models.items():
+                ax.plot(list(by_h), [m['mae'] for m in by_h.values()], marker='o', label=model)
+            ax.set_title(setting, fontsize=9)
+            ax.set_xlabel('minutes ahead')
+        axes[0].set_ylabel('MAE')
+        axes[0].legend(fontsize=8)
+        fig.tight_layout()
+        fig.savefig(out / name, dpi=90)
+        plt.close(fig)
 
 
 def main(argv=None) -> int:
