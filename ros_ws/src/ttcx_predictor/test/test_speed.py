@@ -43,7 +43,8 @@ def models(tmp_path_factory):
     kw = dict(epochs=1, batch=8, horizon=K, d_model=8, heads=2, layers=1, progress=False)
     train(s, folder / 'speed.pt', speed_head=True, **kw)
     train(s, folder / 'plain.pt', **kw)
-    return net, s, folder / 'speed.pt', folder / 'plain.pt'
+    train(s, folder / 'fused.pt', speed_head=True, inputs={'fused': True}, **kw)
+    return net, s, folder / 'speed.pt', folder / 'plain.pt', folder / 'fused.pt'
 
 
 def test_the_speed_head_outputs_volume_and_speed_and_traces_the_same():
@@ -83,7 +84,7 @@ def test_the_speed_loss_is_masked_where_the_speed_is_unknown():
 
 
 def test_a_speed_head_checkpoint_round_trips_and_keeps_its_speed_normalisation(models):
-    net, s, speed, plain = models
+    net, s, speed, plain, _ = models
     model, ck = load_checkpoint(speed, list(net.link_ids), net.fingerprint())
     assert model.config['speed_head'] is True and model.config['in_features'] == 4
     assert len(ck['speed_norm']['hi']) == 19 and min(ck['speed_norm']['hi']) > 0
@@ -146,7 +147,7 @@ def run_core(net, path, closed_link=None, steps=20):
 
 
 def test_unobserved_links_take_the_forecast_speed_observed_keep_theirs(models):
-    net, _, speed, _ = models
+    net, _, speed, _, _ = models
     closed = 1  # an odd link: seen once standing (a closed road), then never again
     core, outs, seen, sps = run_core(net, speed, closed_link=closed)
     lengths = np.array([lk.length_m for lk in net.links])
@@ -168,7 +169,7 @@ def test_unobserved_links_take_the_forecast_speed_observed_keep_theirs(models):
 
 
 def test_without_the_head_speeds_are_the_last_observed_as_before(models):
-    net, _, _, plain = models
+    net, _, _, plain, _ = models
     core, outs, seen, _ = run_core(net, plain)
     assert all(o.speed_forecast is None for o in outs) and core.speed_block is None
     unseen = [i for i in range(19) if i not in seen]
@@ -177,7 +178,7 @@ def test_without_the_head_speeds_are_the_last_observed_as_before(models):
 
 def test_evaluate_scores_speeds_and_travel_times_against_persistence(models, tmp_path):
     from ttcx_predictor.evaluate import run
-    _, s, speed, plain = models
+    _, s, speed, plain, _ = models
     res = run(s, speed, tmp_path / 'eval', horizons=(5, 15))
     names = {'stgp (speed head)', 'persistence (last observed)', 'historical average'}
     for setting in ('fully observed', 'camera-masked'):
@@ -209,3 +210,36 @@ def test_evaluate_scores_speeds_and_travel_times_against_persistence(models, tmp
                        s.fingerprint, network=s.network)
     with pytest.raises(ValueError, match='forecasts speeds: the data must carry them'):
         run(no_speeds, speed, tmp_path / 'eval3')
+
+
+def test_a_fused_input_speed_model_is_fed_the_last_known_speeds(models):
+    """Trained with the fused state as input: a block in which a link's speed was not measured
+    carries its last known speed (mask 0); zeros-fed models get 0 there, as trained."""
+    from ttcx_predictor.forecaster import STGPForecaster
+    net, _, speed, _, fused = models
+    n = len(net.links)
+    for path, expect_fill in ((fused, True), (speed, False)):
+        f = STGPForecaster(path, list(net.link_ids), net.fingerprint(), 1.0)
+        seen = {}
+
+        class Spy:
+            horizon = f.model.horizon
+
+            def predict(self, x, *rest):
+                seen['x'] = x.clone()
+                return f_model.predict(x, *rest)
+        f_model, f.model = f.model, Spy()
+        vols, obs = np.full(n, 100.0), np.ones(n, dtype=bool)
+        for t in range(5 * K):
+            sp = np.full(n, np.nan)
+            if t < 5:  # link 0 measured at 7 m/s in the first block only
+                sp[0] = 7.0
+            sp[1] = 5.0  # link 1 measured every minute
+            f.update(vols, obs, 421.0 + t, speeds=sp)
+        fc = f.forecast()
+        assert f.speed_forecast.shape == (K, n) and fc.shape == (K, n)
+        x = seen['x'][0].numpy()  # [K, n, 4]
+        z7 = f.speed_norm.encode(np.full(n, 7.0))[0]
+        assert x[0, 0, 3] == 1.0 and x[1:, 0, 3].sum() == 0  # measured once, then not
+        assert np.allclose(x[1:, 0, 2], z7 if expect_fill else 0.0, atol=1e-6)
+        assert (x[:, 1, 3] == 1.0).all() and (x[:, 2, 3] == 0.0).all()
