@@ -20,8 +20,9 @@ def checkpoint(tmp_path_factory):
              closure_prob=0.0, peak_inflow=2400.0, progress=False, begin_s=25200.0,
              end_s=28800.0)
     series = load_sim_dataset(out / 'days').aggregate(5)
+    # with the speed head: the graph also runs the speed channel (fused travel times from it)
     train(series, out / 'ok.pt', epochs=1, batch=8, horizon=3, d_model=8, heads=2, layers=1,
-          progress=False)
+          progress=False, speed_head=True)
     bad = torch.load(out / 'ok.pt', weights_only=True)
     bad['fingerprint'] = 'f' * 64
     torch.save(bad, out / 'other.pt')
@@ -46,3 +47,4 @@ def test_the_graph_runs_with_a_matching_checkpoint(spawn, ros_env, checkpoint, t
     assert proc.wait(timeout=120) == 0, out.text()
     text = out.text()
     assert 'forecaster stgp, K=3' in text and 'lockstep timeouts 0' in text
+    assert 'speeds forecast (speed head)' in text

@@ -180,7 +180,8 @@ def test_evaluate_scores_speeds_and_travel_times_against_persistence(models, tmp
     from ttcx_predictor.evaluate import run
     _, s, speed, plain, _ = models
     res = run(s, speed, tmp_path / 'eval', horizons=(5, 15))
-    names = {'stgp (speed head)', 'persistence (last observed)', 'historical average'}
+    names = {'stgp (speed head)', 'stgp (speed head, as fused)', 'persistence (last observed)',
+             'historical average'}
     for setting in ('fully observed', 'camera-masked'):
         for unit in ('speed [m/s]', 'travel time [s]'):
             part = res[f'{unit}, {setting}']
@@ -243,3 +244,24 @@ def test_a_fused_input_speed_model_is_fed_the_last_known_speeds(models):
         assert x[0, 0, 3] == 1.0 and x[1:, 0, 3].sum() == 0  # measured once, then not
         assert np.allclose(x[1:, 0, 2], z7 if expect_fill else 0.0, atol=1e-6)
         assert (x[:, 1, 3] == 1.0).all() and (x[:, 2, 3] == 0.0).all()
+
+
+def test_the_shipped_speed_checkpoint_forecasts_flatbush_speeds():
+    """models/flatbush_stgp_tt.pt (trained on simulated Flatbush days with the speed head;
+    the default flatbush_stgp.pt is unchanged and has no head)."""
+    from pathlib import Path
+
+    from ttcx_predictor.forecaster import resolve_model, STGPForecaster
+    from ttcx_predictor.train import read_checkpoint
+    net = load_network('flatbush')
+    path = resolve_model('flatbush_stgp_tt')
+    assert path.stat().st_size <= 2 * 1024 * 1024
+    assert not read_checkpoint(Path(path).with_name('flatbush_stgp.pt'))['config'].get(
+        'speed_head')
+    f = STGPForecaster(path, list(net.link_ids), net.fingerprint(), 1.0)
+    assert f.has_speed and f.horizon == 12
+    core, outs, seen, _ = run_core(net, path, steps=15)
+    fc = outs[-1].speed_forecast
+    limits = np.array([lk.speed_limit for lk in net.links])
+    assert fc.shape == (12, 19) and np.isfinite(fc).all()
+    assert (fc >= 0).all() and (fc <= 2 * limits).all()  # plausible urban speeds

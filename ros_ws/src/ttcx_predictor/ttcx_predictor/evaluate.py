@@ -14,7 +14,8 @@ camera-style masks (each of the 6 cameras holds one random orientation per step)
 A checkpoint with the speed head (``train --speed-head``) is also scored on speeds [m/s] and
 travel times [s] (length / max(speed, 0.5 m/s), as the fused state computes them), over the
 cells whose true speed is known (vehicles on the link), against persistence (the last speed
-observed in the window: what the fused state uses without the head) and the historical average:
+observed in the window: what the fused state uses without the head) and the historical average
+(the head also "as fused": where the link was last seen below 0.5 m/s its last speed is kept):
 MAE, RMSE and MAPE (speeds: true speed >= 1 m/s; travel times: every known cell) in the same
 settings; ``eval_speed.png``.
 """
@@ -206,9 +207,14 @@ def speed_predictions(speed: Dict, out_speed: np.ndarray, m: np.ndarray, k: int)
     last = np.broadcast_to(speed['fallback'], sx[:, 0].shape).copy()
     for t in range(k):
         last = np.where(known[:, t], sx[:, t], last)
-    return {'stgp (speed head)': np.maximum(snorm.decode(out_speed), 0.0),
-            'persistence (last observed)': np.maximum(
-                snorm.decode(np.repeat(last[:, None], k, axis=1)), 0.0),
+    head = np.maximum(snorm.decode(out_speed), 0.0)
+    pers = np.maximum(snorm.decode(np.repeat(last[:, None], k, axis=1)), 0.0)
+    # as the fused state uses it: a link last seen standing (below the travel-time floor: a
+    # queue or a closed road) keeps that speed, the forecast does not reopen it
+    standing = (pers < MIN_SPEED) & known.any(axis=1)[:, None]
+    return {'stgp (speed head)': head,
+            'stgp (speed head, as fused)': np.where(standing, pers, head),
+            'persistence (last observed)': pers,
             'historical average': speed['ha']}
 
 

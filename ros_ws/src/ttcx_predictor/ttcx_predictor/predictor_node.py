@@ -100,8 +100,10 @@ class Predictor(Node):
         self.pub_fc = self.create_publisher(LinkForecast, ros_io.TOPIC_FORECAST, ros_io.QOS_STEP)
         self.create_subscription(CameraObservation, ros_io.TOPIC_OBSERVATIONS, self.on_observation,
                                  ros_io.QOS_OBSERVATIONS)
+        speeds = '; speeds forecast (speed head): travel times of unobserved links from the ' \
+            'forecast' if getattr(self.model, 'has_speed', False) else ''
         self.get_logger().info(f'network {self.net.name!r}: {len(self.net.links)} links; '
-                               f'forecaster {self.model.name}, K={self.horizon}')
+                               f'forecaster {self.model.name}, K={self.horizon}{speeds}')
 
     def on_observation(self, msg: CameraObservation):
         self.health.heard('observations')
