@@ -14,7 +14,7 @@ the run instead of changing it). A camera count above the scenario's camera-capa
 is capped there (said in the output). ``--hour-check``: also one full simulated hour of the
 grid with the largest camera count, grouped (the goal: <= 5 min wall, <= 8 GiB).
 
-Writes runs/bench-scale.json and the plot docs/bench_scale.png.
+Writes runs/bench-scale.json and the plot docs/images/bench_scale.png.
 """
 
 import argparse
@@ -185,7 +185,7 @@ def main(argv=None) -> int:
                     help='separate mode only up to this many cameras (memory of a shared host)')
     ap.add_argument('--hour-check', action='store_true')
     ap.add_argument('--out', type=Path, default=ROOT / 'runs/bench-scale.json')
-    ap.add_argument('--plot', type=Path, default=ROOT / 'docs/bench_scale.png')
+    ap.add_argument('--plot', type=Path, default=ROOT / 'docs/images/bench_scale.png')
     a = ap.parse_args(argv)
     from ttcx_sim_bridge.grid import make_grid
     work = Path(tempfile.mkdtemp(prefix='ttcx-scale-scen-'))
