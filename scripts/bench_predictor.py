@@ -62,12 +62,23 @@ def bench(adjacency, n):
     with torch.no_grad():
         fwd = timeit(lambda: m(x, xt, y_in, yt), n)
         m.enable_fast_inference(batch=1)  # what the live predictor runs
-        fast = m._fast[(1, k)]
-        fwd_fast = timeit(lambda: fast(x, xt, y_in, yt), n)
+        enc, dec = m._fast[('encode', 1)], m._fast[('decode', 1, k)]
+        fwd_fast = timeit(lambda: dec(enc(x, xt), y_in, yt), n)
     ar = timeit(lambda: m.predict(x, xt, yt), max(20, n // 10))
+
+    def predict_encoding_every_step():  # before the fifth session: the encoder ran K times
+        last = y = x[:, -1:, :, :1]
+        for s in range(k):
+            out = m._fast[('decode', 1, s + 1)](enc(x, xt), y, yt[:, :s + 1])
+            y = torch.cat([last, out[..., None]], dim=1)
+        return out
+    with torch.no_grad():
+        ar_old = timeit(predict_encoding_every_step, max(20, n // 10))
     pers = timeit(lambda: p.forecast(k), n)
     return {'links': links, 'forward_eager': fwd, 'forward_traced': fwd_fast,
-            'predict_12_steps_traced': ar, 'persistence': pers,
+            'predict_12_steps_traced': ar, 'predict_12_steps_encoder_every_step': ar_old,
+            'predict_speedup_p50': round(ar_old['p50_ms'] / ar['p50_ms'], 2),
+            'persistence': pers,
             'forward_traced_over_persistence_p50': round(fwd_fast['p50_ms'] / pers['p50_ms'], 1)}
 
 

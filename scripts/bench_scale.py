@@ -106,7 +106,7 @@ def camera_capacity(cfg: Path) -> int:
 
 
 def run_graph(cfg: Path, cameras: int, minutes: float, mode: str, group_size: int,
-              group_executor: str = 'single'):
+              group_executor: str = 'events'):
     with tempfile.TemporaryDirectory(prefix='ttcx-scale-') as tmp:
         cmd = [sys.executable, str(ROOT / 'scripts/ttcx_launch.py'),
                str(ROOT / 'graphs/flatbush.yaml'), '--arg', f'scenario={cfg}',
@@ -122,10 +122,13 @@ def run_graph(cfg: Path, cameras: int, minutes: float, mode: str, group_size: in
         out, _ = p.communicate(timeout=7200)
         wall = time.monotonic() - t0
         mem.close()
-    m = re.search(r'done: (\d+) steps in ([\d.]+) s wall.*lockstep timeouts (\d+).*latency p50 '
-                  r'([\d.]+) ms, p95 ([\d.]+) ms, p99 ([\d.]+) ms', out)
+    m = re.search(r'done: (\d+) steps in ([\d.]+) s wall.*lockstep timeouts (\d+)', out)
+    lat = re.search(r'done: .*latency p50 ([\d.]+) ms, p95 ([\d.]+) ms, p99 ([\d.]+) ms', out)
     if p.returncode != 0 or not m:
-        raise RuntimeError(f'run failed ({p.returncode}): {" ".join(cmd)}\n{out[-4000:]}')
+        log = Path(tempfile.gettempdir()) / f'ttcx-scale-failed-{cameras}-{mode}.log'
+        log.write_text(out)
+        raise RuntimeError(f'run failed ({p.returncode}; whole output in {log}): '
+                           f'{" ".join(cmd)}\n{out[-4000:]}')
     steps, bridge_wall = int(m.group(1)), float(m.group(2))
     top = max(mem.max_proc.items(), key=lambda kv: kv[1])
     ctrl = [v for k, v in mem.max_proc.items() if k.startswith('controller_')]
@@ -133,8 +136,9 @@ def run_graph(cfg: Path, cameras: int, minutes: float, mode: str, group_size: in
             'launch_to_exit_s': round(wall, 1),
             'wall_per_sim_hour_s': round(bridge_wall / steps * 60.0, 1),
             'lockstep_timeouts': int(m.group(3)),
-            'latency_ms': {'p50': float(m.group(4)), 'p95': float(m.group(5)),
-                           'p99': float(m.group(6))},
+            # none when no step had every camera's decision in time (lockstep timeouts)
+            'latency_ms': {'p50': float(lat.group(1)), 'p95': float(lat.group(2)),
+                           'p99': float(lat.group(3))} if lat else None,
             'processes': mem.max_procs,
             'memory_total_mib': round(mem.max_total / 1024, 1),
             'memory_largest_process': {'name': top[0], 'mib': round(top[1] / 1024, 1)},
@@ -153,7 +157,8 @@ def plot(results, path: Path):
         style = '-o' if mode == 'separate' else '--s'
         label = f'{scen}, {mode}'
         ax[0].plot(x, [r['wall_per_sim_hour_s'] for r in rows], style, label=label)
-        ax[1].plot(x, [r['latency_ms']['p99'] for r in rows], style, label=label)
+        ax[1].plot(x, [r['latency_ms']['p99'] if r['latency_ms'] else float('nan')
+                       for r in rows], style, label=label)
         ax[2].plot(x, [r['memory_total_mib'] / 1024 for r in rows], style, label=label)
     for a, title in zip(ax, ('wall s per simulated hour', 'observation -> all tilts p99 [ms]',
                              'memory, all processes (PSS) [GiB]')):
@@ -181,7 +186,7 @@ def main(argv=None) -> int:
     ap.add_argument('--cameras', default='6,25,100')
     ap.add_argument('--modes', default='separate,grouped')
     ap.add_argument('--minutes', type=float, default=10.0, help='simulated minutes per run')
-    ap.add_argument('--group-executor', choices=('single', 'events'), default='single',
+    ap.add_argument('--group-executor', choices=('events', 'single'), default='events',
                     help="grouped runs: the launcher's --group-executor")
     ap.add_argument('--group-size', type=int, default=0,
                     help='grouped: cameras per process (0 = all in one)')

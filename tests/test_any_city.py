@@ -161,12 +161,14 @@ def test_a_users_scenario_runs_through_the_whole_graph_and_its_folder_is_not_wri
 
 def test_grouped_controllers_give_the_trace_of_one_process_per_camera(spawn, ros_env,
                                                                       tmp_path):
-    """Two groups of 4 on the default executor and one group of 6 on the EventsExecutor."""
+    """Two groups of 4 on the single-threaded executor and one group of 6 on the
+    EventsExecutor (the default)."""
     common = PATIENT + ['--arg', 'begin_min=420.0', '--arg', 'end_min=432.0', '--arg', 'seed=3',
                         '--arg', 'warmup_steps=4']
     traces = {}
-    for how, extra in (('separate', []), ('grouped', ['--group', 'controller:4']),
-                       ('events', ['--group', 'controller', '--group-executor', 'events'])):
+    for how, extra in (('separate', []),
+                       ('grouped', ['--group', 'controller:4', '--group-executor', 'single']),
+                       ('events', ['--group', 'controller'])):
         proc, out = spawn(FLATBUSH + common + extra + ['--log-dir', str(tmp_path / how)],
                           ros_env)
         assert proc.wait(timeout=300) == 0, out.text()

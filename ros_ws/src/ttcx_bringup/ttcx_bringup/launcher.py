@@ -99,7 +99,7 @@ class NodeSpec:
     respawn_delay: float = RESPAWN_DELAY_S
     template: str = ''  # a per-camera node: its graph name (controller_${camera})
     members: List['NodeSpec'] = field(default_factory=list)  # a node group: its nodes
-    group_executor: str = 'single'  # a node group's executor: single | events
+    group_executor: str = 'events'  # a node group's executor: events | single
 
 
 @dataclass
@@ -707,9 +707,10 @@ def parse_args(argv=None):
                     help='run the per-camera nodes NAME_<camera> (e.g. controller) in one '
                          'process with one executor, or one process per N cameras '
                          '(repeatable)')
-    ap.add_argument('--group-executor', choices=('single', 'events'), default='single',
-                    help="the groups' executor: single (default) or events (rclpy's "
-                         'experimental EventsExecutor: a 100-camera group ~10x faster)')
+    ap.add_argument('--group-executor', choices=('events', 'single'), default='events',
+                    help="the groups' executor: events (default: rclpy's EventsExecutor, a "
+                         '100-camera group ~10x faster than single) or single (the '
+                         'single-threaded executor)')
     ap.add_argument('--domain-id', type=int, help='ROS_DOMAIN_ID (default: ROS_DOMAIN_ID or a '
                                                   'free one)')
     ap.add_argument('--respawn', action='store_true', help='respawn every node that dies')

@@ -9,11 +9,11 @@ member's class is found from its executable's entry point (``<module>:main``): t
 ``rclpy`` Node subclass that module defines; it is made with its own command-line arguments
 (``cli_args``: its name, its parameters files), so it has the name and parameters it would have
 in a process of its own. The node class must take rclpy's node options (``def __init__(self,
-**node_options)``). ``executor: events`` in the file (the launcher's ``--group-executor
-events``): the group spins on rclpy's experimental EventsExecutor when every member's class
-allows it (``EVENTS_EXECUTOR = True``: the controllers, whose default trigger's timers run on the
-wall clock; that executor's timers do not follow simulated time); otherwise, and by default, on
-the single-threaded one.
+**node_options)``). ``executor: events`` in the file (the default; the launcher's
+``--group-executor``): the group spins on rclpy's experimental EventsExecutor when every
+member's class allows it (``EVENTS_EXECUTOR = True``: the controllers, whose default trigger's
+timers run on the wall clock; that executor's timers do not follow simulated time); otherwise,
+and with ``executor: single``, on the single-threaded one.
 
 Exit status: a member's own (the first ``SystemExit``, e.g. 2 for bad parameters); 2 when the
 members file or a member's class is wrong (nothing was started).
@@ -83,9 +83,9 @@ def makers(members_file: Path) -> List[Callable]:
 
 
 def executor_choice(members_file: Path) -> str:
-    """The members file's ``executor``: single (default) or events."""
+    """The members file's ``executor``: events (default) or single."""
     choice = str((yaml.safe_load(Path(members_file).read_text()) or {}).get('executor',
-                                                                           'single'))
+                                                                           'events'))
     if choice not in ('single', 'events'):
         raise GroupError(f'{members_file}: executor: single or events, got {choice!r}')
     return choice
@@ -105,9 +105,9 @@ def main(argv=None) -> int:
     from ttcx_core.ros import ros_io
     print(f'[node_group] {len(made)} nodes in one process: '
           f'{", ".join(m.__name__ for m in made)}', flush=True)
-    # executor: events (launcher --group-executor events): the EventsExecutor where every member
-    # allows it (the controllers in their default trigger); the default executor rebuilds a wait
-    # set of every entity of every member before each callback, most of a 100-camera group's time
+    # executor: events (the default): the EventsExecutor where every member allows it (the
+    # controllers in their default trigger); the single-threaded executor rebuilds a wait set of
+    # every entity of every member before each callback, most of a 100-camera group's time
     events = executor_choice(Path(argv[0])) == 'events' and \
         all(getattr(m.cls, 'EVENTS_EXECUTOR', False) for m in made)
     return ros_io.run_nodes(made, [sys.argv[0]] + argv[1:], events_executor=events)

@@ -59,6 +59,25 @@ def test_stgp_shapes_and_autoregressive_predict_matches_teacher_forcing_on_its_o
     assert torch.allclose(pred, again, atol=1e-5)
 
 
+def test_predict_encodes_once_and_gives_the_whole_forward_pass_per_step(monkeypatch):
+    """The encoder's memory does not depend on the decoder input, so predict() runs it once."""
+    torch.manual_seed(0)
+    m = STGP(A, horizon=K, d_model=D, heads=2, layers=2).eval()
+    x = torch.randn(B, K, N, 2)
+    xt, yt = torch.randn(B, K, 2), torch.randn(B, K, 2)
+    calls = []
+    encode = m.encode
+    monkeypatch.setattr(m, 'encode', lambda *a: calls.append(1) or encode(*a))
+    eager = m.predict(x, xt, yt)
+    assert len(calls) == 1
+    # the same as running the whole teacher-forced forward pass for every step
+    y_in, last = x[:, -1:, :, :1], x[:, -1:, :, :1]
+    for s in range(K):
+        full = m(x, xt, y_in, yt[:, :s + 1])
+        y_in = torch.cat([last, full[..., None]], 1)
+    assert torch.allclose(eager, full, atol=1e-5)
+
+
 def test_the_observed_mask_is_an_input():
     torch.manual_seed(0)
     m = STGP(A, horizon=K, d_model=D, heads=2, layers=1).eval()
@@ -90,7 +109,8 @@ def test_fast_inference_gives_the_same_forecast():
     xt, yt = torch.randn(1, K, 2), torch.randn(1, K, 2)
     slow = m.predict(x, xt, yt)
     m.enable_fast_inference(batch=1)
-    assert len(m._fast) == K and not any(k.startswith('_fast') for k in m.state_dict())
+    assert set(m._fast) == set(m.fast_keys(1)) and len(m._fast) == 1 + K  # encoder, K lengths
+    assert not any(k.startswith('_fast') for k in m.state_dict())
     assert torch.allclose(m.predict(x, xt, yt), slow, atol=1e-5)
 
 

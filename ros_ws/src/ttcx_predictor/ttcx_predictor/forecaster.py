@@ -75,16 +75,17 @@ def enable_fast_inference_cached(model, path: Path, batch: int = 1) -> str:
     not an error: the model is traced as before. :return: 'loaded', 'traced+saved' or 'traced'.
     """
     import warnings
-    key = f'{_file_hash(path)[:32]}-torch{torch.__version__}-b{batch}'
+    # v2: the encoder traced once, the decoder per length (v1 traced whole forward passes)
+    key = f'{_file_hash(path)[:32]}-torch{torch.__version__}-b{batch}-v2'
     folder = trace_cache_dir() / key
-    k = model.horizon
-    files = [folder / f'len{n}.pt' for n in range(1, k + 1)]
+    keys = model.fast_keys(batch)
+    files = [folder / ('encode.pt' if kk[0] == 'encode' else f'decode{kk[-1]}.pt') for kk in keys]
     if all(f.is_file() for f in files):
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter('ignore')
-                fast = {(batch, n): torch.jit.load(str(f), map_location='cpu')
-                        for n, f in enumerate(files, 1)}
+                fast = {kk: torch.jit.load(str(f), map_location='cpu')
+                        for kk, f in zip(keys, files)}
             model.eval()
             model._fast = fast
             try:
@@ -102,10 +103,10 @@ def enable_fast_inference_cached(model, path: Path, batch: int = 1) -> str:
         folder.mkdir(parents=True, exist_ok=True)
         with warnings.catch_warnings():
             warnings.simplefilter('ignore')
-            for n, f in enumerate(files, 1):
+            for kk, f in zip(keys, files):
                 fd, tmp = tempfile.mkstemp(dir=folder, suffix='.tmp')
                 os.close(fd)
-                torch.jit.save(model._fast[(batch, n)], tmp)
+                torch.jit.save(model._fast[kk], tmp)
                 os.replace(tmp, f)  # atomic: a concurrent reader sees a whole file or none
         _prune(folder.parent, keep=CACHE_KEEP)
         return 'traced+saved'

@@ -256,15 +256,16 @@ class STGP(nn.Module):
                                                   *extra) for _ in range(layers))
         self.head = nn.Linear(d_model, 1)
         self.speed_head = nn.Linear(d_model, 1) if speed_head else None
-        self._fast = {}  # (batch, decoder length) -> traced, frozen forward (inference only)
+        # ('encode', batch) and ('decode', batch, length) -> traced, frozen modules (inference)
+        self._fast = {}
         self.reset_parameters()
 
     def enable_fast_inference(self, batch: int = 1):
-        """Trace and freeze ``forward`` for every decoder length ``predict()`` uses (TorchScript
-        removes the Python overhead that dominates at batch 1). Inference only: call after the
-        weights are final; the traced copies are not part of the state dict. (torch 2.13 marks
-        TorchScript deprecated in favour of torch.compile, which needs a compiler toolchain at run
-        time; the deprecation warnings are silenced here.)"""
+        """Trace and freeze the encoder once and the decoder for every length ``predict()`` uses
+        (TorchScript removes the Python overhead that dominates at batch 1). Inference only:
+        call after the weights are final; the traced copies are not part of the state dict.
+        (torch 2.13 marks TorchScript deprecated in favour of torch.compile, which needs a
+        compiler toolchain at run time; the deprecation warnings are silenced here.)"""
         import warnings
         self.eval()
         n, k = self.n_links, self.horizon
@@ -272,10 +273,19 @@ class STGP(nn.Module):
         xt = torch.zeros(batch, k, 2)
         with torch.no_grad(), warnings.catch_warnings():
             warnings.simplefilter('ignore')
+            enc = _Encoder(self).eval()
+            self._fast[('encode', batch)] = torch.jit.freeze(torch.jit.trace(enc, (x, xt)))
+            memory = enc(x, xt)
+            dec = _Decoder(self).eval()
             for length in range(1, k + 1):
-                example = (x, xt, torch.zeros(batch, length, n, 1), torch.zeros(batch, length, 2))
-                self._fast[(batch, length)] = torch.jit.freeze(torch.jit.trace(self, example))
+                example = (memory, torch.zeros(batch, length, n, 1), torch.zeros(batch, length, 2))
+                self._fast[('decode', batch, length)] = torch.jit.freeze(
+                    torch.jit.trace(dec, example))
         return self
+
+    def fast_keys(self, batch: int = 1):
+        """The keys of ``_fast`` that ``enable_fast_inference(batch)`` fills, in order."""
+        return [('encode', batch)] + [('decode', batch, n) for n in range(1, self.horizon + 1)]
 
     def reset_parameters(self):
         nn.init.normal_(self.link_embedding, std=0.02)
@@ -291,18 +301,27 @@ class STGP(nn.Module):
         :param y_time: [b, K, 2] time of day of each future step
         :return: [b, K, n] normalised forecast; with the speed head [b, K, n, 2] (volume, speed)
         """
-        k = x.shape[1]
-        n = x.shape[2]
+        return self.decode(self.encode(x, x_time), y_in, y_time)
+
+    def encode(self, x: torch.Tensor, x_time: torch.Tensor) -> torch.Tensor:
+        """The encoder: past steps -> memory [b, K, n, d_model] (``forward``'s arguments)."""
+        k, n = x.shape[1], x.shape[2]
         xt = x_time[:, :, None, :].expand(-1, -1, n, -1)
-        yt = y_time[:, :, None, :].expand(-1, -1, n, -1)
         h = self.embed_x(torch.cat([x, xt], -1)) + self.link_embedding + \
             self.step_embedding[:k, None, :]
         for layer in self.encoder:
             h = layer(h)
+        return h
+
+    def decode(self, memory: torch.Tensor, y_in: torch.Tensor,
+               y_time: torch.Tensor) -> torch.Tensor:
+        """The decoder on the encoder's memory (``forward``'s y arguments and return value)."""
+        k, n = memory.shape[1], memory.shape[2]
+        yt = y_time[:, :, None, :].expand(-1, -1, n, -1)
         g = self.embed_y(torch.cat([y_in, yt], -1)) + self.link_embedding + \
             self.step_embedding[k:k + y_in.shape[1], None, :]
         for layer in self.decoder:
-            g = layer(g, h)
+            g = layer(g, memory)
         if self.speed_head is not None:
             return torch.cat([self.head(g), self.speed_head(g)], -1)
         return self.head(g).squeeze(-1)
@@ -317,12 +336,37 @@ class STGP(nn.Module):
             the volume is fed back to the decoder)
         """
         steps = steps or self.horizon
+        b = x.shape[0]
         last = x[:, -1:, :, :1]  # the latest (fused) value starts the decoder
         y_in = last
         out = None
+        # the encoder's memory does not depend on the decoder input: computed once
+        memory = self._fast.get(('encode', b), self.encode)(x, x_time)
         for s in range(steps):
-            fwd = self._fast.get((x.shape[0], s + 1), self.forward)
-            out = fwd(x, x_time, y_in, y_time[:, :s + 1])
+            dec = self._fast.get(('decode', b, s + 1), self.decode)
+            out = dec(memory, y_in, y_time[:, :s + 1])
             vol = out[..., 0] if self.speed_head is not None else out
             y_in = torch.cat([last, vol[..., None]], dim=1)[:, :s + 2]
         return out
+
+
+class _Encoder(nn.Module):
+    """``STGP.encode`` as a module, for tracing."""
+
+    def __init__(self, model: STGP):
+        super().__init__()
+        self.m = model
+
+    def forward(self, x, x_time):
+        return self.m.encode(x, x_time)
+
+
+class _Decoder(nn.Module):
+    """``STGP.decode`` as a module, for tracing."""
+
+    def __init__(self, model: STGP):
+        super().__init__()
+        self.m = model
+
+    def forward(self, memory, y_in, y_time):
+        return self.m.decode(memory, y_in, y_time)
