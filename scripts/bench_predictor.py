@@ -15,6 +15,7 @@ from pathlib import Path
 import statistics
 import sys
 import time
+import warnings
 
 import numpy as np
 import torch
@@ -59,24 +60,27 @@ def bench(adjacency, n):
     y_in = torch.randn(1, k, links, 1)
     p = PersistenceForecaster(links)
     p.update(np.random.rand(links))
-    with torch.no_grad():
+    with torch.no_grad(), warnings.catch_warnings():
+        warnings.simplefilter('ignore')
         fwd = timeit(lambda: m(x, xt, y_in, yt), n)
-        m.enable_fast_inference(batch=1)  # what the live predictor runs
-        enc, dec = m._fast[('encode', 1)], m._fast[('decode', 1, k)]
-        fwd_fast = timeit(lambda: dec(enc(x, xt), y_in, yt), n)
-    ar = timeit(lambda: m.predict(x, xt, yt), max(20, n // 10))
+        # one whole teacher-forced pass, traced; and one per decoder length, as predict() ran
+        # before the fifth session (the whole model for every step, the encoder included)
+        traced = [torch.jit.freeze(torch.jit.trace(m, (x, xt, y_in[:, :t], yt[:, :t])))
+                  for t in range(1, k + 1)]
+        fwd_fast = timeit(lambda: traced[-1](x, xt, y_in, yt), n)
 
-    def predict_encoding_every_step():  # before the fifth session: the encoder ran K times
-        last = y = x[:, -1:, :, :1]
-        for s in range(k):
-            out = m._fast[('decode', 1, s + 1)](enc(x, xt), y, yt[:, :s + 1])
-            y = torch.cat([last, out[..., None]], dim=1)
-        return out
-    with torch.no_grad():
-        ar_old = timeit(predict_encoding_every_step, max(20, n // 10))
+        def predict_whole_model_every_step():
+            last = y = x[:, -1:, :, :1]
+            for s in range(k):
+                out = traced[s](x, xt, y, yt[:, :s + 1])
+                y = torch.cat([last, out[..., None]], dim=1)
+            return out
+        ar_old = timeit(predict_whole_model_every_step, max(20, n // 10))
+        m.enable_fast_inference(batch=1)  # what the live predictor runs
+        ar = timeit(lambda: m.predict(x, xt, yt), max(20, n // 10))
     pers = timeit(lambda: p.forecast(k), n)
     return {'links': links, 'forward_eager': fwd, 'forward_traced': fwd_fast,
-            'predict_12_steps_traced': ar, 'predict_12_steps_encoder_every_step': ar_old,
+            'predict_12_steps_traced': ar, 'predict_12_steps_whole_model_every_step': ar_old,
             'predict_speedup_p50': round(ar_old['p50_ms'] / ar['p50_ms'], 2),
             'persistence': pers,
             'forward_traced_over_persistence_p50': round(fwd_fast['p50_ms'] / pers['p50_ms'], 1)}

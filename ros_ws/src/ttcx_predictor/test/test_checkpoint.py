@@ -91,10 +91,10 @@ def test_the_traced_model_is_cached_by_checkpoint_hash_and_gives_the_same_foreca
     first = model.predict(x, xt, yt)
     monkeypatch.setattr(forecaster, '_LOADED', {})  # a new process, as after a respawn
     model2, ck2 = forecaster._load(str(ckpt_path), ('a', 'b', 'c'), 'f' * 64)
-    assert ck2['trace_cache'] == 'loaded' and len(model2._fast) == 1 + 3  # encoder, 3 lengths
+    assert ck2['trace_cache'] == 'loaded' and len(model2._fast) == 2  # encoder, decoder step
     assert torch.allclose(model2.predict(x, xt, yt), first, atol=1e-6)
     # a damaged cache file is traced again, not an error
-    for f in (tmp_path / 'cache').rglob('decode1.pt'):
+    for f in (tmp_path / 'cache').rglob('step.pt'):
         f.write_bytes(b'broken')
     monkeypatch.setattr(forecaster, '_LOADED', {})
     assert forecaster._load(str(ckpt_path), ('a', 'b', 'c'), 'f' * 64)[1]['trace_cache'] == \

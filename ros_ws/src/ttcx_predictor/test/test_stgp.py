@@ -109,7 +109,7 @@ def test_fast_inference_gives_the_same_forecast():
     xt, yt = torch.randn(1, K, 2), torch.randn(1, K, 2)
     slow = m.predict(x, xt, yt)
     m.enable_fast_inference(batch=1)
-    assert set(m._fast) == set(m.fast_keys(1)) and len(m._fast) == 1 + K  # encoder, K lengths
+    assert set(m._fast) == set(m.fast_keys(1)) and len(m._fast) == 2  # encoder, one step
     assert not any(k.startswith('_fast') for k in m.state_dict())
     assert torch.allclose(m.predict(x, xt, yt), slow, atol=1e-5)
 

@@ -75,11 +75,11 @@ def enable_fast_inference_cached(model, path: Path, batch: int = 1) -> str:
     not an error: the model is traced as before. :return: 'loaded', 'traced+saved' or 'traced'.
     """
     import warnings
-    # v2: the encoder traced once, the decoder per length (v1 traced whole forward passes)
-    key = f'{_file_hash(path)[:32]}-torch{torch.__version__}-b{batch}-v2'
+    # v3: the encoder and one decoder step (v1 traced whole forward passes per decoder length)
+    key = f'{_file_hash(path)[:32]}-torch{torch.__version__}-b{batch}-v3'
     folder = trace_cache_dir() / key
     keys = model.fast_keys(batch)
-    files = [folder / ('encode.pt' if kk[0] == 'encode' else f'decode{kk[-1]}.pt') for kk in keys]
+    files = [folder / f'{kk[0]}.pt' for kk in keys]
     if all(f.is_file() for f in files):
         try:
             with warnings.catch_warnings():

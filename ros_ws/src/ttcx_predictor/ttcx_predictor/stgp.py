@@ -138,6 +138,29 @@ class ConvAttention(nn.Module):
         w = conv.weight[..., 0].permute(0, 2, 1).reshape(conv.out_channels, -1)  # [d, k*d]
         return F.linear(stacked, w, conv.bias)
 
+    def conv_last(self, conv: nn.Conv2d, window: torch.Tensor) -> torch.Tensor:
+        """``_conv`` at the last position only. :param window: [b, kernel, n, d], the positions
+        s - kernel + 1 .. s (zeros before the first step) -> [b, 1, n, d]"""
+        stacked = torch.cat([window[:, j] for j in range(self.kernel)], dim=-1)[:, None]
+        w = conv.weight[..., 0].permute(0, 2, 1).reshape(conv.out_channels, -1)
+        return F.linear(stacked, w, conv.bias)
+
+    def split_heads(self, x: torch.Tensor) -> torch.Tensor:
+        """[b, t, n, d] -> [b, n, heads, t, d_k]"""
+        b, t, n, _ = x.shape
+        return x.reshape(b, t, n, self.heads, self.d_k).permute(0, 2, 3, 1, 4)
+
+    def attend(self, qh: torch.Tensor, kh: torch.Tensor, vh: torch.Tensor,
+               masked: Optional[torch.Tensor] = None) -> torch.Tensor:
+        """Attention of one query position on split heads (``split_heads``); ``masked`` [tk]
+        bool: keys left out. -> [b, 1, n, d]"""
+        scores = (qh @ kh.transpose(-1, -2)) * (1.0 / math.sqrt(self.d_k))
+        if masked is not None:
+            scores = scores.masked_fill(masked, float('-inf'))
+        att = softmax_last(scores) @ vh  # [b, n, heads, 1, d_k]
+        b, n = att.shape[0], att.shape[1]
+        return self.out(att.permute(0, 3, 1, 2, 4).reshape(b, 1, n, self.heads * self.d_k))
+
     def forward(self, q: torch.Tensor, k: torch.Tensor, v: torch.Tensor,
                 causal: bool = False) -> torch.Tensor:
         """:param q: [b, tq, n, d]; :param k, v: [b, tk, n, d]; :return: [b, tq, n, d]"""
@@ -209,6 +232,36 @@ class DecoderLayer(nn.Module):
             y = self.link_norm(y + self.drop(self.link_att(y)))
         return self.norms[3](y + self.drop(self.ff(y)))
 
+    def step(self, y: torch.Tensor, mem_k: torch.Tensor, mem_v: torch.Tensor,
+             k_cache: torch.Tensor, v_cache: torch.Tensor, win_self: torch.Tensor,
+             win_cross: torch.Tensor, onehot: torch.Tensor, future: torch.Tensor):
+        """``forward`` at one new position s, given what the earlier positions left (inference,
+        no dropout): the self-attention's keys and values of positions < s and the last
+        kernel - 1 inputs of the two attentions' query/key convolutions.
+
+        :param y: [b, 1, n, d] the layer's input at s; :param mem_k, mem_v: the cross-attention's
+            keys and values of the encoder memory, split ([b, n, heads, tk, d_k])
+        :param k_cache, v_cache: [b, n, heads, K, d_k] keys/values by position (s and later
+            not yet written); :param win_self, win_cross: [b, kernel - 1, n, d] the
+            self-attention's input and the cross-attention's query input before s (zeros before
+            the first step, as the causal convolutions pad)
+        :param onehot: [K, 1] float, 1 at s; :param future: [K] bool, positions after s
+        :return: output [b, 1, n, d] and the four updated caches
+        """
+        sa, ca = self.self_att, self.cross_att
+        win = torch.cat([win_self, y], 1)
+        k_cache = k_cache * (1.0 - onehot) + sa.split_heads(sa.conv_last(sa.k_conv, win)) * onehot
+        v_cache = v_cache * (1.0 - onehot) + sa.split_heads(sa.v_proj(y)) * onehot
+        qh = sa.split_heads(sa.conv_last(sa.q_conv, win))
+        y = self.norms[0](y + sa.attend(qh, k_cache, v_cache, future))
+        win_c = torch.cat([win_cross, y], 1)
+        y = self.norms[1](y + ca.attend(ca.split_heads(ca.conv_last(ca.q_conv, win_c)),
+                                        mem_k, mem_v))
+        y = self.norms[2](y + self.gcn(y))
+        if self.link_att is not None:
+            y = self.link_norm(y + self.link_att(y))
+        return self.norms[3](y + self.ff(y)), k_cache, v_cache, win[:, 1:], win_c[:, 1:]
+
 
 class STGP(nn.Module):
     """Spatial-Temporal Graph Predictor (TTC-X paper, Sec. "Spatial-Temporal Graph Predictor").
@@ -261,11 +314,12 @@ class STGP(nn.Module):
         self.reset_parameters()
 
     def enable_fast_inference(self, batch: int = 1):
-        """Trace and freeze the encoder once and the decoder for every length ``predict()`` uses
-        (TorchScript removes the Python overhead that dominates at batch 1). Inference only:
-        call after the weights are final; the traced copies are not part of the state dict.
-        (torch 2.13 marks TorchScript deprecated in favour of torch.compile, which needs a
-        compiler toolchain at run time; the deprecation warnings are silenced here.)"""
+        """Trace and freeze ``predict()``'s two parts, the encoder with the cross-attention's
+        keys and values, and one decoder step (``decode_step``; static shapes, so one trace
+        serves every step). TorchScript removes the Python overhead that dominates at batch 1.
+        Inference only: call after the weights are final; the traced copies are not part of
+        the state dict. (torch 2.13 marks TorchScript deprecated in favour of torch.compile,
+        which needs a compiler toolchain at run time; the deprecation warnings are silenced.)"""
         import warnings
         self.eval()
         n, k = self.n_links, self.horizon
@@ -275,17 +329,16 @@ class STGP(nn.Module):
             warnings.simplefilter('ignore')
             enc = _Encoder(self).eval()
             self._fast[('encode', batch)] = torch.jit.freeze(torch.jit.trace(enc, (x, xt)))
-            memory = enc(x, xt)
-            dec = _Decoder(self).eval()
-            for length in range(1, k + 1):
-                example = (memory, torch.zeros(batch, length, n, 1), torch.zeros(batch, length, 2))
-                self._fast[('decode', batch, length)] = torch.jit.freeze(
-                    torch.jit.trace(dec, example))
+            mem_k, mem_v = enc(x, xt)
+            example = (mem_k, mem_v) + self.empty_decoder_state(batch) + (
+                torch.zeros(batch, 1, n, 1), torch.zeros(batch, 1, 2)) + self.position(0)
+            self._fast[('step', batch)] = torch.jit.freeze(
+                torch.jit.trace(_DecoderStep(self).eval(), example))
         return self
 
     def fast_keys(self, batch: int = 1):
         """The keys of ``_fast`` that ``enable_fast_inference(batch)`` fills, in order."""
-        return [('encode', batch)] + [('decode', batch, n) for n in range(1, self.horizon + 1)]
+        return [('encode', batch), ('step', batch)]
 
     def reset_parameters(self):
         nn.init.normal_(self.link_embedding, std=0.02)
@@ -326,6 +379,58 @@ class STGP(nn.Module):
             return torch.cat([self.head(g), self.speed_head(g)], -1)
         return self.head(g).squeeze(-1)
 
+    def encode_for_decoding(self, x: torch.Tensor, x_time: torch.Tensor):
+        """The encoder, then every decoder layer's cross-attention keys and values of its memory
+        (they do not change while decoding). -> (keys, values), [layers, b, n, heads, K, d_k]"""
+        memory = self.encode(x, x_time)
+        ks, vs = [], []
+        for layer in self.decoder:
+            ca = layer.cross_att
+            ks.append(ca.split_heads(ca._conv(ca.k_conv, memory)))
+            vs.append(ca.split_heads(ca.v_proj(memory)))
+        return torch.stack(ks), torch.stack(vs)
+
+    def empty_decoder_state(self, batch: int):
+        """The decoder's state before the first step: (keys, values, self windows, cross
+        windows), stacked over layers (see ``DecoderLayer.step``)."""
+        c, n = self.config, self.n_links
+        heads, d = c['heads'], c['d_model']
+        kv = torch.zeros(len(self.decoder), batch, n, heads, self.horizon, d // heads)
+        win = torch.zeros(len(self.decoder), batch, c['kernel'] - 1, n, d)
+        return kv, kv.clone(), win, win.clone()
+
+    def position(self, s: int):
+        """``decode_step``'s position arguments for step s: a [K, 1] one-hot and a [K] mask of
+        the later positions."""
+        onehot = torch.zeros(self.horizon, 1)
+        onehot[s] = 1.0
+        return onehot, torch.arange(self.horizon) > s
+
+    def decode_step(self, mem_k, mem_v, k_cache, v_cache, win_self, win_cross,
+                    y_new: torch.Tensor, yt_new: torch.Tensor, onehot: torch.Tensor,
+                    future: torch.Tensor):
+        """The decoder's output at one new position s (``position(s)``) alone: the same as
+        ``decode``'s at s on the inputs up to s (the decoder is causal), from the state the
+        earlier steps left. :param y_new: [b, 1, n, 1] decoder input at s; :param yt_new:
+        [b, 1, 2] its time of day. -> (output [b, 1, n] or [b, 1, n, 2], the new state)"""
+        n = y_new.shape[2]
+        yt = yt_new[:, :, None, :].expand(-1, -1, n, -1)
+        emb = (onehot * self.step_embedding[self.horizon:2 * self.horizon]).sum(0)
+        g = self.embed_y(torch.cat([y_new, yt], -1)) + self.link_embedding + emb
+        ks, vs, ws, wc = [], [], [], []
+        for i, layer in enumerate(self.decoder):
+            g, kc, vc, w1, w2 = layer.step(g, mem_k[i], mem_v[i], k_cache[i], v_cache[i],
+                                           win_self[i], win_cross[i], onehot, future)
+            ks.append(kc)
+            vs.append(vc)
+            ws.append(w1)
+            wc.append(w2)
+        if self.speed_head is not None:
+            out = torch.cat([self.head(g), self.speed_head(g)], -1)
+        else:
+            out = self.head(g).squeeze(-1)
+        return out, torch.stack(ks), torch.stack(vs), torch.stack(ws), torch.stack(wc)
+
     @torch.no_grad()
     def predict(self, x: torch.Tensor, x_time: torch.Tensor, y_time: torch.Tensor,
                 steps: Optional[int] = None) -> torch.Tensor:
@@ -337,36 +442,37 @@ class STGP(nn.Module):
         """
         steps = steps or self.horizon
         b = x.shape[0]
-        last = x[:, -1:, :, :1]  # the latest (fused) value starts the decoder
-        y_in = last
-        out = None
-        # the encoder's memory does not depend on the decoder input: computed once
-        memory = self._fast.get(('encode', b), self.encode)(x, x_time)
+        y = x[:, -1:, :, :1]  # the latest (fused) value starts the decoder
+        # the encoder's memory does not depend on the decoder input: computed once; each step
+        # then computes only its new position (the decoder is causal), from the earlier ones'
+        mem_k, mem_v = self._fast.get(('encode', b), self.encode_for_decoding)(x, x_time)
+        state = self.empty_decoder_state(b)
+        step = self._fast.get(('step', b), self.decode_step)
+        outs = []
         for s in range(steps):
-            dec = self._fast.get(('decode', b, s + 1), self.decode)
-            out = dec(memory, y_in, y_time[:, :s + 1])
-            vol = out[..., 0] if self.speed_head is not None else out
-            y_in = torch.cat([last, vol[..., None]], dim=1)[:, :s + 2]
-        return out
+            out, *state = step(mem_k, mem_v, *state, y, y_time[:, s:s + 1], *self.position(s))
+            outs.append(out)
+            y = (out[..., :1] if self.speed_head is not None else out[..., None])
+        return torch.cat(outs, dim=1)
 
 
 class _Encoder(nn.Module):
-    """``STGP.encode`` as a module, for tracing."""
+    """``STGP.encode_for_decoding`` as a module, for tracing."""
 
     def __init__(self, model: STGP):
         super().__init__()
         self.m = model
 
     def forward(self, x, x_time):
-        return self.m.encode(x, x_time)
+        return self.m.encode_for_decoding(x, x_time)
 
 
-class _Decoder(nn.Module):
-    """``STGP.decode`` as a module, for tracing."""
+class _DecoderStep(nn.Module):
+    """``STGP.decode_step`` as a module, for tracing."""
 
     def __init__(self, model: STGP):
         super().__init__()
         self.m = model
 
-    def forward(self, memory, y_in, y_time):
-        return self.m.decode(memory, y_in, y_time)
+    def forward(self, *args):
+        return self.m.decode_step(*args)
