@@ -60,6 +60,7 @@ import threading
 import time
 from typing import Dict, List, Optional
 
+from ttcx_core.names import ENV_EXIT_NOTE, ENV_TEARDOWN_GRACE_S
 from ttcx_core.security import security_problem
 import yaml
 
@@ -502,7 +503,7 @@ class Launcher:
         note = self.run_dir / 'logs' / f'{proc.spec.name}.exit'
         note.unlink(missing_ok=True)
         env = dict(self.env, TTCX_RESPAWN_COUNT=str(proc.respawns),  # for its /diagnostics
-                   TTCX_EXIT_NOTE=str(note))  # the exit code it meant (ros_io's watchdog)
+                   **{ENV_EXIT_NOTE: str(note)})  # the exit code it meant (ros_io's watchdog)
         proc.popen = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE,
                                       stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
                                       start_new_session=True)
@@ -676,7 +677,7 @@ def build_env(args) -> Dict[str, str]:
     if profile and not env.get('FASTRTPS_DEFAULT_PROFILES_FILE'):
         env['FASTRTPS_DEFAULT_PROFILES_FILE'] = profile
     env['PYTHONUNBUFFERED'] = '1'
-    env['TTCX_TEARDOWN_GRACE_S'] = f'{teardown_grace(args.sigint_timeout):g}'
+    env[ENV_TEARDOWN_GRACE_S] = f'{teardown_grace(args.sigint_timeout):g}'
     env['RCUTILS_LOGGING_BUFFERED_STREAM'] = '0'
     env.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
     # one id per launch: a respawned controller resumes its policy file only within its run

@@ -32,6 +32,10 @@ def topic_render_truth(camera_id: str) -> str:
     return f'{NS}/camera_{camera_id}/render_truth'
 
 
+# environment variables the launcher sets for the nodes' teardown watchdog (ttcx_core.ros.ros_io)
+ENV_TEARDOWN_GRACE_S = 'TTCX_TEARDOWN_GRACE_S'  # seconds from SIGINT/SIGTERM to the exit
+ENV_EXIT_NOTE = 'TTCX_EXIT_NOTE'  # a file: the exit code the node meant, when not 0
+
 SRV_SET_TILT = f'{NS}/set_tilt'  # ttcx_msgs/SetTilt
 SRV_PLAN_ROUTE = f'{NS}/plan_route'  # ttcx_msgs/PlanRoute
 SRV_INJECT_INCIDENT = f'{NS}/inject_incident'  # ttcx_msgs/InjectIncident

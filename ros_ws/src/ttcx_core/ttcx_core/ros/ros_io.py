@@ -18,7 +18,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 
 from ..names import *  # noqa: F401,F403  (the names, for nodes: ros_io.TOPIC_NETWORK ...)
-from ..names import QOS_KINDS, QosKind
+from ..names import ENV_EXIT_NOTE, ENV_TEARDOWN_GRACE_S, QOS_KINDS, QosKind
 
 
 def qos_profile(kind: QosKind) -> QoSProfile:
@@ -54,7 +54,7 @@ def wall_clock() -> Clock:
     return Clock(clock_type=ClockType.STEADY_TIME)
 
 
-TEARDOWN_GRACE_ENV = 'TTCX_TEARDOWN_GRACE_S'  # set by the launcher: its --sigint-timeout - 2
+TEARDOWN_GRACE_ENV = ENV_TEARDOWN_GRACE_S  # set by the launcher: its --sigint-timeout - 2
 _DEFAULT_TEARDOWN_GRACE_S = 8.0  # outside the launcher (its default --sigint-timeout is 10 s)
 # what rclpy's own teardown (nodes' handles, the DDS participant) and the interpreter's exit
 # may take once the nodes' own work is done: it takes milliseconds, but 2 of 60 stopped graphs
@@ -101,7 +101,7 @@ def _note_exit_code(code: int):
     """Where the launcher asks for it (``TTCX_EXIT_NOTE``), the exit code this process means,
     should its teardown watchdog end it (written only when not 0, the launcher's default)."""
     import os
-    path = os.environ.get('TTCX_EXIT_NOTE')
+    path = os.environ.get(ENV_EXIT_NOTE)
     if path and code:
         try:
             with open(path, 'w') as f:
