@@ -135,15 +135,18 @@ class ConvAttention(nn.Module):
         k, t = self.kernel, x.shape[1]
         xp = F.pad(x, (0, 0, 0, 0, k - 1, 0))  # zeros before the first step
         stacked = torch.cat([xp[:, j:j + t] for j in range(k)], dim=-1)  # [b, t, n, k*d]
-        w = conv.weight[..., 0].permute(0, 2, 1).reshape(conv.out_channels, -1)  # [d, k*d]
-        return F.linear(stacked, w, conv.bias)
+        return F.linear(stacked, self._stacked_weight(conv), conv.bias)
 
     def conv_last(self, conv: nn.Conv2d, window: torch.Tensor) -> torch.Tensor:
         """``_conv`` at the last position only. :param window: [b, kernel, n, d], the positions
         s - kernel + 1 .. s (zeros before the first step) -> [b, 1, n, d]"""
         stacked = torch.cat([window[:, j] for j in range(self.kernel)], dim=-1)[:, None]
-        w = conv.weight[..., 0].permute(0, 2, 1).reshape(conv.out_channels, -1)
-        return F.linear(stacked, w, conv.bias)
+        return F.linear(stacked, self._stacked_weight(conv), conv.bias)
+
+    @staticmethod
+    def _stacked_weight(conv: nn.Conv2d) -> torch.Tensor:
+        """``conv``'s (kernel, 1) weights as one [d, kernel * d] matrix for the stacked shifts."""
+        return conv.weight[..., 0].permute(0, 2, 1).reshape(conv.out_channels, -1)
 
     def split_heads(self, x: torch.Tensor) -> torch.Tensor:
         """[b, t, n, d] -> [b, n, heads, t, d_k]"""
@@ -152,35 +155,26 @@ class ConvAttention(nn.Module):
 
     def attend(self, qh: torch.Tensor, kh: torch.Tensor, vh: torch.Tensor,
                masked: Optional[torch.Tensor] = None) -> torch.Tensor:
-        """Attention of one query position on split heads (``split_heads``); ``masked`` [tk]
-        bool: keys left out. -> [b, 1, n, d]"""
+        """Attention on split heads (``split_heads``); ``masked`` [tq, tk] or [tk] bool: keys
+        left out. -> [b, tq, n, d]. Plain attention: on these small CPU tensors it is several
+        times faster than scaled_dot_product_attention's masked path."""
         scores = (qh @ kh.transpose(-1, -2)) * (1.0 / math.sqrt(self.d_k))
         if masked is not None:
             scores = scores.masked_fill(masked, float('-inf'))
-        att = softmax_last(scores) @ vh  # [b, n, heads, 1, d_k]
-        b, n = att.shape[0], att.shape[1]
-        return self.out(att.permute(0, 3, 1, 2, 4).reshape(b, 1, n, self.heads * self.d_k))
+        att = softmax_last(scores) @ vh  # [b, n, heads, tq, d_k]
+        b, n, _, tq, _ = att.shape
+        return self.out(att.permute(0, 3, 1, 2, 4).reshape(b, tq, n, self.heads * self.d_k))
 
     def forward(self, q: torch.Tensor, k: torch.Tensor, v: torch.Tensor,
                 causal: bool = False) -> torch.Tensor:
         """:param q: [b, tq, n, d]; :param k, v: [b, tk, n, d]; :return: [b, tq, n, d]"""
-        b, tq, n, d = q.shape
-        tk = k.shape[1]
-
-        def split(x, t):  # [b, t, n, d] -> [b, n, heads, t, d_k]
-            return x.reshape(b, t, n, self.heads, self.d_k).permute(0, 2, 3, 1, 4)
-
-        qh = split(self._conv(self.q_conv, q), tq).contiguous()
-        kh = split(self._conv(self.k_conv, k), tk).contiguous()
-        vh = split(self.v_proj(v), tk).contiguous()
-        # plain attention: on these small CPU tensors it is several times faster than
-        # scaled_dot_product_attention's masked path
-        scores = (qh @ kh.transpose(-1, -2)) * (1.0 / math.sqrt(self.d_k))
-        if causal:
-            future = torch.ones(tq, tk, dtype=torch.bool, device=q.device).triu(1)
-            scores = scores.masked_fill(future, float('-inf'))
-        att = softmax_last(scores) @ vh
-        return self.out(att.permute(0, 3, 1, 2, 4).reshape(b, tq, n, d))
+        tq, tk = q.shape[1], k.shape[1]
+        qh = self.split_heads(self._conv(self.q_conv, q)).contiguous()
+        kh = self.split_heads(self._conv(self.k_conv, k)).contiguous()
+        vh = self.split_heads(self.v_proj(v)).contiguous()
+        future = torch.ones(tq, tk, dtype=torch.bool, device=q.device).triu(1) if causal \
+            else None
+        return self.attend(qh, kh, vh, future)
 
 
 def feed_forward(d_model: int) -> nn.Sequential:

@@ -54,7 +54,6 @@ def wall_clock() -> Clock:
     return Clock(clock_type=ClockType.STEADY_TIME)
 
 
-TEARDOWN_GRACE_ENV = ENV_TEARDOWN_GRACE_S  # set by the launcher: its --sigint-timeout - 2
 _DEFAULT_TEARDOWN_GRACE_S = 8.0  # outside the launcher (its default --sigint-timeout is 10 s)
 # what rclpy's own teardown (nodes' handles, the DDS participant) and the interpreter's exit
 # may take once the nodes' own work is done: it takes milliseconds, but 2 of 60 stopped graphs
@@ -71,7 +70,7 @@ def teardown_grace_s() -> float:
     the launcher sets it just below its ``--sigint-timeout``)."""
     import os
     try:
-        return max(1.0, float(os.environ.get(TEARDOWN_GRACE_ENV, _DEFAULT_TEARDOWN_GRACE_S)))
+        return max(1.0, float(os.environ.get(ENV_TEARDOWN_GRACE_S, _DEFAULT_TEARDOWN_GRACE_S)))
     except ValueError:
         return _DEFAULT_TEARDOWN_GRACE_S
 
