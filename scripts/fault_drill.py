@@ -86,7 +86,7 @@ def parse_args(argv=None):
     ap.add_argument('--lockstep-timeout', type=float, default=None,
                     help="bridge lockstep_timeout_s (default: the graph's, 5 s)")
     ap.add_argument('--snapshot-every', type=int, default=None,
-                    help="bridge snapshot_every (default: the bridge's, 10 steps)")
+                    help="bridge snapshot_every (default: the bridge's, 30 steps)")
     ap.add_argument('--seed', type=int, default=0)
     ap.add_argument('--out', type=Path, help='run folder (default runs/fault-drill-<time>)')
     ap.add_argument('--timeout', type=float, default=900.0, help='wall seconds for the whole run')

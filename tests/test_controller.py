@@ -2,7 +2,6 @@
 over DDS in lockstep; the controller node refuses bad input, keeps running, persists and resumes
 its policy; the route planner re-plans a trip."""
 
-import json
 import os
 import signal
 import time
@@ -152,7 +151,8 @@ def test_controller_refuses_bad_input_keeps_deciding_and_resumes_its_policy(spaw
         peer.fused.publish(peer.state(3))  # no peer actions for step 3: it waits, then goes on
         out.wait_for('step 3: no action from cameras', timeout=15)
         peer.wait_action(4)
-        saved = json.loads(policy_file.read_text())
+        from ttcx_controller import persist
+        saved = persist.read_record(persist.slots(policy_file)[1])  # step 5: the odd slot
         assert saved['step'] == 5 and saved['camera_id'] == '1' and saved['run_id'] == 'test-run'
         proc.send_signal(signal.SIGINT)
         assert proc.wait(timeout=20) == 0
@@ -160,7 +160,8 @@ def test_controller_refuses_bad_input_keeps_deciding_and_resumes_its_policy(spaw
         out.wait_for(f'resumed the policy from {policy_file} at step 5', timeout=30)
         proc.send_signal(signal.SIGINT)
         assert proc.wait(timeout=20) == 0
-        policy_file.write_text('{"format": "ttcx-policy/1", "step": ')
+        for slot in persist.slots(policy_file):  # both damaged: nothing to resume from
+            slot.write_text('{"format": "ttcx-policy/1", "step": ')
         proc, out = spawn(controller_cmd(*params), env)
         out.wait_for('refused policy file', timeout=30)
         out.wait_for('deciding on /ttcx/fused_state', timeout=15)

@@ -148,3 +148,23 @@ def test_vision_arg_starts_a_detector_per_listed_camera_and_renders_them(spawn, 
                                 '--arg', 'vision=1,9'], ros_env)
     assert proc.wait(timeout=30) == 2
     assert 'names cameras 9 that the run does not have' in out.text()
+
+
+def test_the_executor_option_reaches_every_node_and_only_allowed_nodes_spin_on_events(
+        monkeypatch):
+    from ttcx_bringup.launcher import build_env, parse_args
+    from ttcx_core.names import ENV_EXECUTOR
+    from ttcx_core.ros.ros_io import events_allowed
+    from ttcx_sim_bridge.bridge_node import Bridge
+    from ttcx_sim_bridge.monitor_node import Monitor
+    assert build_env(parse_args([GRAPH]))[ENV_EXECUTOR] == 'events'
+    assert build_env(parse_args([GRAPH, '--executor', 'single']))[ENV_EXECUTOR] == 'single'
+
+    class Plain:  # a node class that does not say it can (a timer on /clock, say)
+        pass
+
+    monkeypatch.setenv(ENV_EXECUTOR, 'events')
+    assert events_allowed([Bridge]) and events_allowed([Bridge, Monitor])
+    assert not events_allowed([Bridge, Plain]) and not events_allowed([])
+    monkeypatch.setenv(ENV_EXECUTOR, 'single')
+    assert not events_allowed([Bridge])

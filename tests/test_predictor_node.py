@@ -48,3 +48,15 @@ def test_the_graph_runs_with_a_matching_checkpoint(spawn, ros_env, checkpoint, t
     text = out.text()
     assert 'forecaster stgp, K=3' in text and 'lockstep timeouts 0' in text
     assert 'speeds forecast (speed head)' in text
+
+
+def test_trigger_timer_on_simulated_time_is_refused_on_the_events_executor(spawn, ros_env):
+    # that executor keeps the wall clock's schedule: a decision timer on /clock would fire at
+    # the wrong times; the node says how to run it (--executor single) and exits 2
+    from ament_index_python.packages import get_package_prefix
+    exe = f"{get_package_prefix('ttcx_predictor')}/lib/ttcx_predictor/predictor_node"
+    proc, out = spawn([exe, '--ros-args', '-p', 'trigger:=timer', '-p', 'use_sim_time:=true'],
+                      ros_env)
+    assert proc.wait(timeout=60) == 2, out.text()
+    assert 'needs the single-threaded executor' in out.text()
+    assert '--executor single' in out.text()

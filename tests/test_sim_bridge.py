@@ -5,6 +5,7 @@ import json
 import math
 import re
 import os
+import pickle
 import shutil
 import signal
 import time
@@ -54,7 +55,7 @@ class Recorder:
         rclpy.try_shutdown()
 
 
-def lockstep_run(spawn, env, tmp_path, seed, tag):
+def lockstep_run(spawn, env, tmp_path, seed, tag, extra=()):
     # each run on its own domain: nothing of an earlier run (transient-local history of a node
     # still shutting down) can reach this one
     from ttcx_bringup.launcher import pick_domain
@@ -66,7 +67,8 @@ def lockstep_run(spawn, env, tmp_path, seed, tag):
             '--arg', f'seed={seed}', '--arg', 'policy=round_robin', '--arg', 'begin_min=420.0',
             '--arg', 'end_min=432.0', '--log-dir', str(tmp_path / tag),
             # the monitor and this recorder
-            '--set', 'sumo_bridge.min_truth_subscribers=2'], env)
+            '--set', 'sumo_bridge.min_truth_subscribers=2',
+            '--set', 'sumo_bridge.snapshot_every=10', *extra], env)
         rec.spin_while(proc, 600)  # until the graph ends (the bound: a hung graph only)
         assert proc.wait(timeout=30) == 0, out.text()
         text = out.text()
@@ -102,12 +104,23 @@ def test_a_lockstep_run_through_the_graph_reproduces_from_its_seed(spawn, same_d
     summary = json.loads((tmp_path / 'a' / 'summary.json').read_text())  # the monitor's
     assert summary['steps'] == 12 and len(summary['hourly']) == 1
     assert 0 < summary['hourly'][0]['obs_mape'] < 1 and (tmp_path / 'a' / 'summary.png').is_file()
-    again = lockstep_run(spawn, same_domain, tmp_path, 3, 'b')
+    # the first run (the default) simulated each step in SUMO while the controllers decided it;
+    # the second steps strictly after the decisions: the same run, the same snapshot of step 10
+    again = lockstep_run(spawn, same_domain, tmp_path, 3, 'b',
+                         ['--set', 'sumo_bridge.simulate_ahead=false'])
     first, second = digest(truth, obs), digest(again[0], again[1])
     for part, a, b in (('ground truth', first[0], second[0]), ('observations', first[1],
                                                                 second[1])):
         diff = [k for k in a if a[k] != b[k]]
         assert not diff, f'{part} differ between two runs of seed 3 at {diff[:5]}'
+    snaps = [tmp_path / tag / 'bridge_state' / 'step-000010' for tag in 'ab']
+    for name in ('sumo_state.xml', 'bridge.pkl'):
+        a, b = ((d / name).read_bytes() for d in snaps)
+        if name.endswith('.pkl'):
+            a, b = pickle.loads(a), pickle.loads(b)
+        else:  # SUMO's header comment names the time and the run's temporary folder
+            a, b = (x[x.index(b'-->'):] for x in (a, b))
+        assert a == b, f'the snapshots of step 10 differ in {name}'
     other = lockstep_run(spawn, same_domain, tmp_path, 4, 'c')
     assert digest(truth, obs) != digest(other[0], other[1])
 

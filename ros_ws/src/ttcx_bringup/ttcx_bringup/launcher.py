@@ -60,7 +60,7 @@ import threading
 import time
 from typing import Dict, List, Optional
 
-from ttcx_core.names import ENV_EXIT_NOTE, ENV_TEARDOWN_GRACE_S
+from ttcx_core.names import ENV_EXECUTOR, ENV_EXIT_NOTE, ENV_TEARDOWN_GRACE_S
 from ttcx_core.security import security_problem
 import yaml
 
@@ -678,6 +678,7 @@ def build_env(args) -> Dict[str, str]:
         env['FASTRTPS_DEFAULT_PROFILES_FILE'] = profile
     env['PYTHONUNBUFFERED'] = '1'
     env[ENV_TEARDOWN_GRACE_S] = f'{teardown_grace(args.sigint_timeout):g}'
+    env[ENV_EXECUTOR] = getattr(args, 'executor', 'events')
     env['RCUTILS_LOGGING_BUFFERED_STREAM'] = '0'
     env.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
     # one id per launch: a respawned controller resumes its policy file only within its run
@@ -708,10 +709,12 @@ def parse_args(argv=None):
                     help='run the per-camera nodes NAME_<camera> (e.g. controller) in one '
                          'process with one executor, or one process per N cameras '
                          '(repeatable)')
-    ap.add_argument('--group-executor', choices=('events', 'single'), default='events',
-                    help="the groups' executor: events (default: rclpy's EventsExecutor, a "
-                         '100-camera group ~10x faster than single) or single (the '
-                         'single-threaded executor)')
+    ap.add_argument('--executor', choices=('events', 'single'), default='events',
+                    help="every process's executor: events (default: rclpy's EventsExecutor "
+                         'where all its nodes allow it; a 100-camera group ~10x faster than '
+                         'single) or single (the single-threaded executor everywhere)')
+    ap.add_argument('--group-executor', choices=('events', 'single'),
+                    help="the node groups' executor only (default: --executor's)")
     ap.add_argument('--domain-id', type=int, help='ROS_DOMAIN_ID (default: ROS_DOMAIN_ID or a '
                                                   'free one)')
     ap.add_argument('--respawn', action='store_true', help='respawn every node that dies')
@@ -730,7 +733,7 @@ def main(argv=None) -> int:
     run_dir = (args.log_dir or Path('runs') / time.strftime('launch-%Y%m%d-%H%M%S')).resolve()
     try:
         specs = group_specs(load_graph(args.graph.resolve(), args, run_dir), args.group,
-                            args.group_executor)
+                            args.group_executor or args.executor)
         if not specs:
             raise GraphError('the graph has no nodes to start')
         env = build_env(args)

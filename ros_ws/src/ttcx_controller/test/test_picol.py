@@ -138,33 +138,61 @@ def test_a_saved_policy_resumes_exactly(net, tmp_path):
     ref = [whole.decide(t + 1, feeds[t])[0] for t in range(80)]
     first = fresh()
     got = [first.decide(t + 1, feeds[t])[0] for t in range(40)]
-    assert persist.last_decision(tmp_path / 'p.json') is None  # no file yet
+    assert persist.last_decision(tmp_path / 'p.json', meta) is None  # no file yet
     persist.save(tmp_path / 'p.json', meta, 41, first, {'orientation': got[-1],
                                                         'probabilities': [0.5, 0.5]})
     second = fresh()
     assert persist.load(tmp_path / 'p.json', meta, second) == (41, '')
     # what a controller killed before its command went out sends again for step 40
-    assert persist.last_decision(tmp_path / 'p.json')['orientation'] == got[-1]
+    assert persist.last_decision(tmp_path / 'p.json', meta)['orientation'] == got[-1]
     got += [second.decide(t + 1, feeds[t])[0] for t in range(40, 80)]
     assert got == ref
 
 
-def test_bad_policy_files_are_refused_with_the_reason(net, tmp_path):
-    masks = orientation_masks(net, '1')
-    pol = PiCOL(masks, NetworkLoss(), camera_rng(0, '1'))
+def camera_1_policy(net, tmp_path):
+    """A PiCOL of camera 1, its policy-file identity and a path for its file."""
     meta = {'camera_id': '1', 'fingerprint': 'abc', 'policy': 'picol', 'task': 'network',
             'run_id': ''}
-    p = tmp_path / 'p.json'
+    return PiCOL(orientation_masks(net, '1'), NetworkLoss(), camera_rng(0, '1')), meta, \
+        tmp_path / 'p.json'
+
+
+def test_bad_policy_files_are_refused_with_the_reason(net, tmp_path):
+    pol, meta, p = camera_1_policy(net, tmp_path)
     assert persist.load(p, meta, pol) == (None, 'no policy file yet')
     p.write_text('{"format": "ttcx-policy/1", "step": 3')
     assert 'unreadable' in persist.load(p, meta, pol)[1]
-    persist.save(p, meta, 5, pol)
+    persist.save(p, meta, 5, pol)  # an odd step: the second slot; the first is still garbage
+    assert persist.load(p, meta, pol) == (5, '')
     assert 'different camera_id' in persist.load(p, dict(meta, camera_id='2'), pol)[1]
     assert 'different run_id' in persist.load(p, dict(meta, run_id='x'), pol)[1]
-    data = json.loads(p.read_text())
+    odd = persist.slots(p)[1]
+    data = persist.read_record(odd)
     data['state']['log_pi'] = [0.0, 0.0]
-    p.write_text(json.dumps(data))
+    persist.write_record(odd, data)
     assert 'log_pi must be 4' in persist.load(p, meta, pol)[1]
+
+
+def test_a_policy_write_cut_short_falls_back_to_the_other_slot(net, tmp_path):
+    pol, meta, p = camera_1_policy(net, tmp_path)
+    persist.save(p, meta, 7, pol, {'orientation': 1, 'probabilities': [0.5, 0.5]})
+    persist.save(p, meta, 8, pol, {'orientation': 2, 'probabilities': [0.5, 0.5]})
+    assert persist.load(p, meta, pol) == (8, '')
+    assert persist.last_decision(p, meta)['orientation'] == 2
+    even = persist.slots(p)[0]
+    whole = even.read_bytes()
+    even.write_bytes(whole[:len(whole) // 2])  # killed half-way through the write of step 8
+    assert persist.load(p, meta, pol) == (7, '')
+    assert persist.last_decision(p, meta)['orientation'] == 1
+    # the same length overwritten only in part: a mix of two records parses, the checksum not
+    torn = whole.replace(b'"orientation": 2', b'"orientation": 3')
+    cut = torn.index(b'"orientation": 3') + 16  # the new bytes up to here, the old ones after
+    even.write_bytes(torn[:cut] + whole[cut:])
+    assert json.loads((torn[:cut] + whole[cut:]).partition(b'\n')[2])['last']['orientation'] == 3
+    assert persist.load(p, meta, pol) == (7, '')
+    for slot in persist.slots(p):
+        slot.write_bytes(b'{}')
+    assert 'unreadable' in persist.load(p, meta, pol)[1]
 
 
 def seen(net, volumes, observed, step=0):
@@ -233,9 +261,10 @@ def test_a_saved_lookahead_policy_resumes_exactly_and_bad_state_is_refused(net, 
     assert persist.load(tmp_path / 'p.json', meta, second) == (31, '')
     got += [second.decide(t + 1, feeds[t])[0] for t in range(30, 60)]
     assert got == ref
-    data = json.loads((tmp_path / 'p.json').read_text())
+    odd = persist.slots(tmp_path / 'p.json')[1]  # step 31's slot
+    data = persist.read_record(odd)
     data['state']['age'] = None
-    (tmp_path / 'p.json').write_text(json.dumps(data))
+    persist.write_record(odd, data)
     assert 'both be given' in persist.load(tmp_path / 'p.json', meta, fresh())[1]
 
 

@@ -55,9 +55,9 @@ def check_state(msg: LinkState, index) -> str:
 
 
 class Controller(Node):
-    # a node group of controllers may spin on rclpy's EventsExecutor (--group-executor events):
-    # the default trigger's timers run on the wall clock; trigger=timer's decision timer follows
-    # the node's clock, which that executor runs on the wall clock's schedule
+    # the controllers may spin on rclpy's EventsExecutor (the default): the default trigger's
+    # timers run on the wall clock; trigger=timer's decision timer follows the node's clock,
+    # which that executor runs on the wall clock's schedule: refused on simulated time
     EVENTS_EXECUTOR = True
 
     def __init__(self, **node_options):
@@ -101,6 +101,8 @@ class Controller(Node):
         self.task = self.get_parameter('task').value
         if self.get_parameter('trigger').value not in ('fused_state', 'timer'):
             self._fatal('trigger must be fused_state or timer')
+        if self.get_parameter('trigger').value == 'timer':
+            ros_io.refuse_sim_time_timer(self)
         if self.policy_name not in POLICIES:
             self._fatal(f'policy {self.policy_name!r} unknown; known: {", ".join(POLICIES)}')
         if self.task not in TASKS:
@@ -182,7 +184,8 @@ class Controller(Node):
                 self.last_decided = step - 1
                 self.get_logger().info(f'camera {self.camera_id}: resumed the policy from '
                                        f'{self.policy_file} at step {step}')
-                last = persist.last_decision(self.policy_file) if step > 0 else None
+                last = persist.last_decision(self.policy_file, self.meta) if step > 0 \
+                    else None
                 if last is not None and 0 <= last['orientation'] < self.camera.num_orientations:
                     resend = (step - 1, int(last['orientation']),
                               [float(p) for p in last.get('probabilities', [])])

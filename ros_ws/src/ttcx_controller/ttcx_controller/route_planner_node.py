@@ -43,6 +43,7 @@ def travel_times(msg: LinkState, index, allow_inf: bool = False) -> np.ndarray:
 
 
 class RoutePlannerNode(Node):
+    EVENTS_EXECUTOR = True  # a service, subscriptions and wall-clock timers only
 
     def __init__(self):
         super().__init__('route_planner')

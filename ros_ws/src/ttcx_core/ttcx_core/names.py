@@ -35,6 +35,9 @@ def topic_render_truth(camera_id: str) -> str:
 # environment variables the launcher sets for the nodes' teardown watchdog (ttcx_core.ros.ros_io)
 ENV_TEARDOWN_GRACE_S = 'TTCX_TEARDOWN_GRACE_S'  # seconds from SIGINT/SIGTERM to the exit
 ENV_EXIT_NOTE = 'TTCX_EXIT_NOTE'  # a file: the exit code the node meant, when not 0
+# single: every process spins rclpy's single-threaded executor; events (the default): the
+# EventsExecutor where every node of the process allows it (its class's EVENTS_EXECUTOR)
+ENV_EXECUTOR = 'TTCX_EXECUTOR'
 
 SRV_SET_TILT = f'{NS}/set_tilt'  # ttcx_msgs/SetTilt
 SRV_PLAN_ROUTE = f'{NS}/plan_route'  # ttcx_msgs/PlanRoute

@@ -83,6 +83,7 @@ class ServiceActions(Actions):
 
 
 class Dashboard(Node):
+    EVENTS_EXECUTOR = True  # it hears every message of the graph: no wait set rebuilt for each
 
     def __init__(self):
         super().__init__('dashboard')
@@ -312,4 +313,4 @@ class Dashboard(Node):
 def main(args=None):
     # the events executor: a fraction of the CPU of the default one for the ~25 small messages
     # a step brings (docs/dashboard.md#measured)
-    sys.exit(ros_io.run(Dashboard, args, events_executor=True))
+    sys.exit(ros_io.run(Dashboard, args))

@@ -29,6 +29,7 @@ from .fusion import ObservationValidator, StepAssembler
 
 
 class Predictor(Node):
+    EVENTS_EXECUTOR = True  # trigger=timer on simulated time refuses it (refuse_sim_time_timer)
 
     def __init__(self):
         super().__init__('predictor')
@@ -50,6 +51,8 @@ class Predictor(Node):
         if self.trigger not in ('observations', 'timer'):
             self.get_logger().fatal(f'trigger must be observations or timer, not {self.trigger!r}')
             raise SystemExit(2)
+        if self.trigger == 'timer':
+            ros_io.refuse_sim_time_timer(self)
         self.horizon = int(self.get_parameter('horizon').value)
         self.every = int(self.get_parameter('forecast_every').value)
         if self.horizon < 1 or self.every < 1:

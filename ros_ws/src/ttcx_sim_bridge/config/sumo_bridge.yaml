@@ -15,6 +15,7 @@ sumo_bridge:
     lockstep_timeout_s: 5.0   # lockstep: wall seconds to wait for each step's decisions
     lockstep_min_step_s: 0.0  # lockstep: at least this many wall seconds per step (watching, fuzzing)
     lockstep_hold: false      # lockstep: obey /ttcx/lockstep_hold (test harnesses: drill, fuzzer)
+    simulate_ahead: true      # lockstep: SUMO runs step t+1 while it is decided (same run, shorter day)
     startup_timeout_s: 60.0   # lockstep: wall seconds to wait for the graph at start
     controllers: [""]         # cameras lockstep waits for; [""] = every camera
     wait_for_predictor: true  # lockstep: wait for the predictor (its fused-state publisher)
@@ -26,6 +27,6 @@ sumo_bridge:
     render_width: 320         # rendered frame size [px]
     render_height: 180
     ideal_for_rendered: false # also publish a rendered camera's ideal observation
-    snapshot_every: 10        # lockstep: steps between snapshots of the twin; 0 = off
+    snapshot_every: 30        # lockstep: steps between snapshots of the twin; 0 = off
     snapshot_dir: ""          # snapshots + tilt journal (the graph: ${run_dir}/bridge_state)
     output_dir: ""            # a .sumocfg's own outputs go here (the graph: ${run_dir}/sumo)

@@ -15,12 +15,20 @@ Modes:
   that a hold on ``/ttcx/lockstep_hold`` (std_msgs/UInt64: publish the steps before this index)
   forbids: test harnesses (fault drill, fuzzer) act on the run at given steps without racing it.
   The loop itself is the pure state machine ``ttcx_sim_bridge.lockstep``.
+  With ``simulate_ahead`` (the default) SUMO simulates step t + 1 in a worker thread while the
+  controllers decide it: the twin's traffic does not depend on where the cameras look (their
+  observations are cut from the vehicles that entered each link, after the step, with the
+  orientations decided for it), so the run is the same and a step costs about max(SUMO, the
+  decision path) instead of their sum. Not for a step that is snapshotted, re-simulated after a
+  respawn, or has rendered cameras (their frames need the decided orientations); a closure
+  injected live starts with the first step not yet simulated.
 - ``free_run`` (demos): one step every ``step_s / real_time_factor`` wall seconds.
 
 The node only converts messages; the twin is ``ttcx_sim_bridge.sumo_sim`` and the cameras and
 closures are ``ttcx_sim_bridge.cameras``.
 """
 
+from concurrent.futures import ThreadPoolExecutor
 import math
 import os
 from pathlib import Path
@@ -60,6 +68,7 @@ def sim_time(seconds: float) -> Time:
 
 
 class Bridge(Node):
+    EVENTS_EXECUTOR = True  # wall-clock timers, services and subscriptions only
 
     def __init__(self):
         super().__init__('sumo_bridge')
@@ -88,6 +97,10 @@ class Bridge(Node):
                         'watching or for interleaving test input; the run itself is unchanged)'))
         p('startup_timeout_s', 60.0, ParameterDescriptor(
             description='lockstep: wall seconds to wait for predictor/controllers at start'))
+        p('simulate_ahead', True, ParameterDescriptor(
+            description='lockstep: SUMO simulates the next step while the controllers decide it '
+                        '(the same run, a shorter day; the set-tilt calls wait for the GIL a '
+                        'little); false = strictly after the decisions'))
         p('lockstep_hold', False, ParameterDescriptor(
             description='lockstep: obey holds on /ttcx/lockstep_hold (std_msgs/UInt64, publish '
                         'only the steps before that index; test harnesses); false = ignore it'))
@@ -115,7 +128,7 @@ class Bridge(Node):
         p('ideal_for_rendered', False, ParameterDescriptor(
             description='also publish the ideal observation of a rendered camera (false: its '
                         'detector node is the camera)'))
-        p('snapshot_every', 10, ParameterDescriptor(
+        p('snapshot_every', 30, ParameterDescriptor(
             description='lockstep: steps between snapshots of the twin (SUMO state, cameras, '
                         'closures, lockstep) into snapshot_dir; a respawned bridge of the same '
                         'launch resumes the newest; 0 = off'))
@@ -190,7 +203,7 @@ class Bridge(Node):
             CameraObservation, ros_io.topic_render_truth(c), ros_io.QOS_STEP)
             for c in self.render}
         self.health = NodeHealth(self, extra=lambda: {
-            'step': self.sim.step, 'loop_state': self.loop.state,
+            'step': self.deciding_step, 'loop_state': self.loop.state,
             'lockstep_timeouts': self.loop.timeouts, 'rejected_tilts': self.rejected,
             # scheduled and active closures, for the dashboard: "id|link|start_s|end_s;..."
             'closures': ';'.join(f'{c.incident_id}|{c.link_id}|{c.start_s:.0f}|{c.end_s:.0f}'
@@ -203,6 +216,12 @@ class Bridge(Node):
                             qos_profile=ros_io.QOS_SERVICE)
         self.create_service(GetNetwork, ros_io.SRV_GET_NETWORK, self.on_get_network)
         self.desc.header.stamp = sim_time(self.sim.time_s)
+        # the step the controllers decide now and its start: the twin itself may already be a
+        # step further (simulate_ahead); nothing but that worker touches SUMO meanwhile
+        self.deciding_step, self.deciding_s = self.sim.step, self.sim.time_s
+        self.unsimulated_s = self.deciding_s  # start of the first step SUMO has not simulated
+        self.ahead = None  # Future of step deciding_step's measurement, simulated meanwhile
+        self._ahead_pool = None
         self.pub_net.publish(self.desc)
         self.published_at = None  # wall time the last step's observations went out
         self.latency_ms = []  # observations of step t -> every SetTilt of step t + 1
@@ -225,11 +244,13 @@ class Bridge(Node):
                                      lambda msg: self.loop.hold_before(msg.data),
                                      ros_io.QOS_LATCHED)
         rtf = float(self.get_parameter('real_time_factor').value)
-        # lockstep: the step is taken the moment the last decision arrives (a guard condition
-        # the set-tilt service triggers); the 10 ms timer only watches the start, timeouts and
-        # holds (a 1 ms polling timer cost a share of a core on a 2-core machine)
+        # lockstep: the step is taken the moment the last decision arrives (a one-shot timer the
+        # set-tilt service re-arms: the response goes out first; the EventsExecutor has no guard
+        # conditions); the 10 ms timer only watches the start, timeouts and holds (a 1 ms polling
+        # timer cost a share of a core on a 2-core machine)
         period = 0.01 if self.mode == 'lockstep' else (0.001 if rtf <= 0 else step_s / rtf)
-        self.wake = self.create_guard_condition(self.on_timer)
+        self.wake = self.create_timer(1e-6, self._on_wake, clock=ros_io.wall_clock())
+        self.wake.cancel()
         # the bridge drives /clock itself: its loop always runs on the wall clock
         self.create_timer(period, self.on_timer, clock=ros_io.wall_clock())
         self.get_logger().info(
@@ -314,9 +335,9 @@ class Bridge(Node):
 
     def _before_step(self):
         """Replay the journaled commands of a re-simulated step; journal and snapshot."""
-        s = self.sim.step
+        s = self.deciding_step
         for t in self.replay.pop(s, ()):
-            self.cameras.set_tilt(t['camera'], int(t['orientation']), self.sim.time_s,
+            self.cameras.set_tilt(t['camera'], int(t['orientation']), self.deciding_s,
                                   t['probabilities'])
         if self.journal is None:
             return
@@ -324,12 +345,16 @@ class Bridge(Node):
             self.journal.append(s, self.tilts)
             self.journal_last = s
         self.tilts = []
-        if s > 0 and s % self.every == 0 and s > self.replay_last:
+        if self._snapshot_due(s):
             try:
                 self.snapshots.write(s, self.identity, self._snapshot_state(),
                                      self.sim.save_state)
             except OSError as e:
                 self.get_logger().warn(f'snapshot of step {s} failed: {e}')
+
+    def _snapshot_due(self, s: int) -> bool:
+        return self.snapshots is not None and s > 0 and s % self.every == 0 and \
+            s > self.replay_last
 
     def on_action(self, msg: CameraAction):
         # the replay arrives while the bridge re-simulates: kept until that step is decided
@@ -340,7 +365,7 @@ class Bridge(Node):
         self._apply_resume_actions()
 
     def _apply_resume_actions(self):
-        if self.sim.step != self.replay_last + 1:
+        if self.deciding_step != self.replay_last + 1:
             return
         for cid, msg in self.resume_actions.items():
             if cid not in self.loop.decided:
@@ -348,7 +373,7 @@ class Bridge(Node):
                 self.loop.decide(cid)
 
     def _apply_tilt(self, camera_id, orientation, probabilities):
-        res = self.cameras.set_tilt(camera_id, orientation, self.sim.time_s, probabilities)
+        res = self.cameras.set_tilt(camera_id, orientation, self.deciding_s, probabilities)
         if self.mode == 'lockstep' and camera_id in self.cameras.cams:
             self.tilts.append({'camera': camera_id, 'orientation': int(orientation),
                                'probabilities': [float(p) for p in probabilities]})
@@ -370,6 +395,10 @@ class Bridge(Node):
             self._fatal(f'incidents_file {path}: {e}', 2)
 
     # -- stepping ------------------------------------------------------------------------------
+    def _on_wake(self):
+        self.wake.cancel()
+        self.on_timer()
+
     def on_timer(self):
         startup = self.loop.state == 'startup'
         tick = self.loop.poll(time.monotonic(), self._peers_ready() if startup else True)
@@ -406,19 +435,17 @@ class Bridge(Node):
         if self.wall_start is None:
             self.wall_start = time.monotonic()
         self._before_step()
-        replayed = self.sim.step < self.replay_last
-        now = self.sim.time_s
-        started, lifted = self.closures.apply(self.sim)
-        for c in lifted:
-            self.get_logger().info(f'{c.incident_id}: link {c.link_id} reopened at {now:.0f} s')
-        for c, lanes in started:
-            self.get_logger().info(f'{c.incident_id}: link {c.link_id} lanes {lanes} closed at '
-                                   f'{now:.0f} s for {c.duration_s / 60:.0f} min')
-        try:
-            m = self.sim.advance(on_substep=self._render if self.render else None)
-        except SimError as e:
-            self.get_logger().fatal(str(e))
-            raise SystemExit(1) from e
+        replayed = self.deciding_step < self.replay_last
+        if self.ahead is None:
+            self._apply_closures()
+            try:
+                m = self.sim.advance(on_substep=self._render if self.render else None)
+            except SimError as e:
+                self._sim_failed(e)
+        else:
+            m = self._ahead_result()
+        self.deciding_step, self.deciding_s = m.step + 1, m.time_s
+        self.unsimulated_s = m.time_s
         stamp = sim_time(m.time_s)
         if not replayed:
             self.pub_clock.publish(Clock(clock=stamp))
@@ -436,7 +463,7 @@ class Bridge(Node):
             if cid in self.render:
                 self._publish_render_truth(cid, m.step, step_start, stamp)
                 if not ideal_rendered:
-                    self._publish_camera_state(cid, stamp)
+                    self._publish_camera_state(cid, m.time_s)
                     continue  # its detector node reports what it counted in the frames
             o = self.cameras.observe(cid, step_start, self.sim.config.sim_step_s, m.entered,
                                      m.speeds)
@@ -448,7 +475,7 @@ class Bridge(Node):
             msg.header.stamp = stamp
             msg.header.frame_id = f'camera_{cid}'
             self.pub_obs.publish(msg)
-            self._publish_camera_state(cid, stamp)
+            self._publish_camera_state(cid, m.time_s)
         self.published_at = time.monotonic()
         if m.step % 60 == 59:
             wall = time.monotonic() - self.wall_start
@@ -473,6 +500,43 @@ class Bridge(Node):
                 self.loop.decide(c)
         elif self.sim.step == self.replay_last + 1 and self.replay_last >= 0:
             self._apply_resume_actions()
+        self._simulate_ahead()
+
+    def _apply_closures(self):
+        now = self.sim.time_s
+        started, lifted = self.closures.apply(self.sim)
+        for c in lifted:
+            self.get_logger().info(f'{c.incident_id}: link {c.link_id} reopened at {now:.0f} s')
+        for c, lanes in started:
+            self.get_logger().info(f'{c.incident_id}: link {c.link_id} lanes {lanes} closed at '
+                                   f'{now:.0f} s for {c.duration_s / 60:.0f} min')
+
+    def _sim_failed(self, e: SimError):
+        self.get_logger().fatal(str(e))
+        raise SystemExit(1) from e
+
+    def _simulate_ahead(self):
+        """simulate_ahead: start SUMO on the step being decided, in the worker thread."""
+        s = self.deciding_step
+        if self.mode != 'lockstep' or not self.get_parameter('simulate_ahead').value or \
+                self.render or self.sim.finished or s <= self.replay_last + 1 or \
+                self._snapshot_due(s):
+            return
+        self._apply_closures()  # due closures first, as a step after the decisions would
+        if self._ahead_pool is None:
+            self._ahead_pool = ThreadPoolExecutor(1, thread_name_prefix='sumo_ahead')
+            # libsumo keeps the GIL inside each SUMO step; give it back quickly in between so
+            # the set-tilt calls are served while SUMO runs
+            sys.setswitchinterval(0.0005)
+        self.unsimulated_s = self.deciding_s + self.sim.config.step_s
+        self.ahead = self._ahead_pool.submit(self.sim.advance)
+
+    def _ahead_result(self):
+        future, self.ahead = self.ahead, None
+        try:
+            return future.result()
+        except SimError as e:
+            self._sim_failed(e)
 
     def _rendering(self):
         if self.twin_cams is None:  # cv2 and the renderer only when a camera is rendered
@@ -511,9 +575,8 @@ class Bridge(Node):
                 f'{p99:.1f} ms, max {max(self.latency_ms):.1f} ms over {len(self.latency_ms)} '
                 'steps')
 
-    def _publish_camera_state(self, cid: str, stamp):
+    def _publish_camera_state(self, cid: str, now: float):
         cam = self.cameras.cams[cid]
-        now = self.sim.time_s
         slewing = cam.slewing(now)
         msg = CameraState(camera_id=cid,
                           state=CameraState.STATE_SLEWING if slewing else CameraState.STATE_READY,
@@ -522,7 +585,7 @@ class Bridge(Node):
                           covered_link_ids=list(cam.spec.orientations[cam.orientation].link_ids),
                           slew_remaining_s=max(0.0, cam.slew_until_s - now),
                           probabilities=list(cam.probabilities))
-        msg.header.stamp = stamp
+        msg.header.stamp = sim_time(now)
         self.pub_cam.publish(msg)
 
     # -- services -------------------------------------------------------------------------------
@@ -533,22 +596,23 @@ class Bridge(Node):
 
     def on_set_tilt(self, request, response):
         self.health.heard('set_tilt')
-        if self.mode == 'lockstep' and request.step != self.sim.step:
+        if self.mode == 'lockstep' and request.step != self.deciding_step:
             # in lockstep a command belongs to the step being decided: one for a step already
             # taken (its lockstep timeout passed, or a respawned controller catching up on
             # replayed states) is stale, any other is forged; applying either would make the
             # run depend on when it arrived, so the camera stays put
             response.accepted, response.result = False, SetTilt.Response.RESULT_INVALID
             self.rejected += 1
-            if request.step < self.sim.step:
+            if request.step < self.deciding_step:
                 self.stale += 1
                 response.message = (f'stale: camera {request.camera_id} for step '
-                                    f'{request.step}, the twin is at step {self.sim.step}')
+                                    f'{request.step}, the twin is at step '
+                                    f'{self.deciding_step}')
                 self.health.reject('set_tilt: stale (a step already taken)',
                                    f': {response.message}')
             else:
                 response.message = (f'command for step {request.step} while the twin decides '
-                                    f'step {self.sim.step}')
+                                    f'step {self.deciding_step}')
                 self.health.reject('set_tilt: not for the step being decided',
                                    f': {response.message}')
             return response
@@ -559,8 +623,8 @@ class Bridge(Node):
             self.health.reject(self._TILT_CAUSES.get(res.result, 'set_tilt: other'),
                                f': {res.message}')
         elif res.slew_time_s > 0:  # a state change: the camera starts slewing now
-            self._publish_camera_state(request.camera_id, sim_time(self.sim.time_s))
-        if request.camera_id in self.cameras.cams and request.step == self.sim.step and \
+            self._publish_camera_state(request.camera_id, self.deciding_s)
+        if request.camera_id in self.cameras.cams and request.step == self.deciding_step and \
                 res.result in (SetTilt.Response.RESULT_OK, SetTilt.Response.RESULT_TOO_SOON):
             # a well-formed decision, accepted or too soon: that controller has decided (a
             # malformed request in its name is not its decision)
@@ -568,7 +632,7 @@ class Bridge(Node):
                 if self.published_at is not None:
                     self.latency_ms.append(1000.0 * (time.monotonic() - self.published_at))
                     self.published_at = None
-                self.wake.trigger()  # every decision is in: step now, not at the next tick
+                self.wake.reset()  # every decision is in: step now, not at the next tick
         return response
 
     def on_incident(self, request, response):
@@ -582,7 +646,9 @@ class Bridge(Node):
             response.accepted, response.message = False, 'start_s must be a finite time'
             self.health.reject('inject_incident: invalid times', f': {response.message}')
             return response
-        start = inc.start_s if inc.start_s >= self.sim.time_s else self.sim.time_s
+        # not before the first step SUMO has not simulated yet (simulate_ahead: the one after
+        # the step being decided)
+        start = max(inc.start_s, self.unsimulated_s)
         try:
             c = self.closures.add(Closure(start_s=start, link_id=inc.link_id,
                                           lanes=tuple(inc.lanes), duration_s=inc.duration_s,
@@ -603,6 +669,8 @@ class Bridge(Node):
         return response
 
     def destroy_node(self):
+        if getattr(self, '_ahead_pool', None) is not None:
+            self._ahead_pool.shutdown(wait=True)  # SUMO's step ends before SUMO is closed
         if getattr(self, 'sim', None) is not None:
             self.sim.close()
         super().destroy_node()

@@ -23,6 +23,7 @@ from .monitor import RunSummary
 
 
 class Monitor(Node):
+    EVENTS_EXECUTOR = True  # subscriptions and wall-clock timers only
 
     def __init__(self):
         super().__init__('monitor')

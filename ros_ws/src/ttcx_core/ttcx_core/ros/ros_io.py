@@ -4,10 +4,11 @@
 Part of ``ttcx_core.ros``, the only place of the base that imports rclpy; cores never import it.
 """
 
+import os
 import sys
 import threading
 import time
-from typing import Callable, List
+from typing import Callable, List, Optional
 
 import rclpy
 from rclpy.clock import Clock, ClockType
@@ -18,7 +19,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 
 from ..names import *  # noqa: F401,F403  (the names, for nodes: ros_io.TOPIC_NETWORK ...)
-from ..names import ENV_EXIT_NOTE, ENV_TEARDOWN_GRACE_S, QOS_KINDS, QosKind
+from ..names import ENV_EXECUTOR, ENV_EXIT_NOTE, ENV_TEARDOWN_GRACE_S, QOS_KINDS, QosKind
 
 
 def qos_profile(kind: QosKind) -> QoSProfile:
@@ -68,7 +69,6 @@ _deadline_lock = threading.Lock()
 def teardown_grace_s() -> float:
     """How long a node may take from the request to stop to its exit (``TTCX_TEARDOWN_GRACE_S``;
     the launcher sets it just below its ``--sigint-timeout``)."""
-    import os
     try:
         return max(1.0, float(os.environ.get(ENV_TEARDOWN_GRACE_S, _DEFAULT_TEARDOWN_GRACE_S)))
     except ValueError:
@@ -99,7 +99,6 @@ def arm_teardown_watchdog(grace_s: float):
 def _note_exit_code(code: int):
     """Where the launcher asks for it (``TTCX_EXIT_NOTE``), the exit code this process means,
     should its teardown watchdog end it (written only when not 0, the launcher's default)."""
-    import os
     path = os.environ.get(ENV_EXIT_NOTE)
     if path and code:
         try:
@@ -113,7 +112,6 @@ def _watch_stop_signals(stop, grace_s: float):
     """SIGINT/SIGTERM set ``stop`` (Python's handler, which runs in the main thread between
     bytecodes: never while the executor is stuck in C++) and, through the wakeup fd that the C
     level writes at once, arm the teardown watchdog from a thread of its own."""
-    import os
     import signal
     r, w = os.pipe()
     os.set_blocking(w, False)
@@ -147,8 +145,37 @@ def shared(executor, key: str, value=None):
     return hit[1] if hit is not None and hit[0] is executor else None
 
 
+def events_allowed(makers) -> bool:
+    """The EventsExecutor for a process of these node classes: every one allows it
+    (``EVENTS_EXECUTOR = True``: no timer that must follow simulated time, no guard condition,
+    which that executor does not support) and ``TTCX_EXECUTOR`` is not ``single``."""
+    return os.environ.get(ENV_EXECUTOR, 'events') != 'single' and bool(makers) and \
+        all(getattr(m, 'EVENTS_EXECUTOR', False) for m in makers)
+
+
+_spinning_events = False
+
+
+def events_executor_running() -> bool:
+    """Whether this process's nodes spin on the EventsExecutor (its timers keep the wall
+    clock's schedule, even on simulated time): a node with a timer on ``/clock`` refuses it."""
+    return _spinning_events
+
+
+def refuse_sim_time_timer(node: Node):
+    """For a node about to make a timer that must follow ``/clock``: on the EventsExecutor
+    (which keeps the wall clock's schedule) under ``use_sim_time`` it would fire at the wrong
+    times, so the node stops with exit 2 and says how to run it instead."""
+    if events_executor_running() and node.get_parameter('use_sim_time').value:
+        node.get_logger().fatal(
+            'trigger=timer on simulated time needs the single-threaded executor (the '
+            f'EventsExecutor runs timers on the wall clock): launch with --executor single or '
+            f'set {ENV_EXECUTOR}=single')
+        raise SystemExit(2)
+
+
 def run(make_node: Callable[[], Node], args=None, threads: int = 1,
-        events_executor: bool = False) -> int:
+        events_executor: Optional[bool] = None) -> int:
     """Jazzy-style main: init, spin until SIGINT/SIGTERM or external shutdown, clean up.
 
     Signals are handled here, not by rclpy: its handler thread was seen (twice, under load) to
@@ -160,13 +187,14 @@ def run(make_node: Callable[[], Node], args=None, threads: int = 1,
     finished simulation); an exception during construction is printed and gives exit code 1.
     DDS-Security asked for where the DDS has none (``security.security_problem``): exit 2.
     ``events_executor``: rclpy's (experimental) EventsExecutor instead, for a node that hears
-    many small messages and must stay cheap (the dashboard): it rebuilds no wait set per message.
+    many small messages and must stay cheap: it rebuilds no wait set per message. ``None`` (the
+    default): :func:`events_allowed` for the node's class.
     """
     return run_nodes([make_node], args, threads, events_executor)
 
 
 def run_nodes(makers: List[Callable[[], Node]], args=None, threads: int = 1,
-              events_executor: bool = False) -> int:
+              events_executor: Optional[bool] = None) -> int:
     """:func:`run` for several nodes in one process with one executor (a node group: the
     component-container idea); they are made in order and spun together, and the first
     ``SystemExit`` of any of them ends the process with its code. The executor is made before
@@ -177,6 +205,10 @@ def run_nodes(makers: List[Callable[[], Node]], args=None, threads: int = 1,
     if problem:  # never fall back to an unsecured graph silently
         print(f'[{sys.argv[0].rsplit("/", 1)[-1]}] fatal: {problem}', file=sys.stderr, flush=True)
         return 2
+    global _spinning_events
+    if events_executor is None:
+        events_executor = threads == 1 and events_allowed(makers)
+    _spinning_events = events_executor
     stop = threading.Event()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     grace_s = teardown_grace_s()
