@@ -140,6 +140,8 @@ def test_the_live_view_of_a_lockstep_flatbush_run(chromium, tmp_path):
                 r = browser.evaluate(js.format(t=TOKEN, p='api/incident',
                                                b='{link_id: "1-2", duration_s: 3600}'), True)
                 assert r['status'] == 200 and r['body']['accepted'], r
+            if step == 8:  # the closure starts with the first step SUMO had not simulated: 7,
+                # or 8 while the bridge simulated 7 ahead (simulate_ahead); shown once it started
                 browser.wait_for('document.querySelector(\'#g-closed [data-link="1-2"]\')'
                                  '.classList.contains("on")', 60)
         assert len(seen) >= 2, seen  # the highlight moved with the orientation
