@@ -221,6 +221,8 @@ class Bridge(Node):
         self.deciding_step, self.deciding_s = self.sim.step, self.sim.time_s
         self.unsimulated_s = self.deciding_s  # start of the first step SUMO has not simulated
         self.ahead = None  # Future of step deciding_step's measurement, simulated meanwhile
+        self.simulate_ahead = self.mode == 'lockstep' and not self.render and \
+            bool(self.get_parameter('simulate_ahead').value)
         self._ahead_pool = None
         self.pub_net.publish(self.desc)
         self.published_at = None  # wall time the last step's observations went out
@@ -518,8 +520,7 @@ class Bridge(Node):
     def _simulate_ahead(self):
         """simulate_ahead: start SUMO on the step being decided, in the worker thread."""
         s = self.deciding_step
-        if self.mode != 'lockstep' or not self.get_parameter('simulate_ahead').value or \
-                self.render or self.sim.finished or s <= self.replay_last + 1 or \
+        if not self.simulate_ahead or self.sim.finished or s <= self.replay_last + 1 or \
                 self._snapshot_due(s):
             return
         self._apply_closures()  # due closures first, as a step after the decisions would
