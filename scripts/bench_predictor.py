@@ -5,7 +5,8 @@ the auto-regressive 12-step predict() (eager and TorchScript-traced, as the live
 predictor runs it), with the persistence forecast timed in the same run as
 the reference; torch on 1 thread (one predictor per core).
 
-    ./ttcx run python scripts/bench_predictor.py [--n 200] [--out runs/bench/predictor.json]
+    ./ttcx run python scripts/bench_predictor.py [--n 200] [--rev REV] [--default-malloc]
+        [--out runs/bench/predictor.json]
 """
 
 import argparse
@@ -86,6 +87,55 @@ def bench(adjacency, n):
             'forward_traced_over_persistence_p50': round(fwd_fast['p50_ms'] / pers['p50_ms'], 1)}
 
 
+def alternate(fns, n):
+    """Time the callables of ``fns`` (name -> fn) in turns, n rounds, so that load on the
+    machine hits all alike; p50/p99 of each (ms)."""
+    for fn in fns.values():
+        for _ in range(5):
+            fn()
+    ts = {k: [] for k in fns}
+    for _ in range(n):
+        for k, fn in fns.items():
+            t0 = time.perf_counter()
+            fn()
+            ts[k].append((time.perf_counter() - t0) * 1000)
+    out = {}
+    for k, v in ts.items():
+        v.sort()
+        out[k] = {'p50_ms': round(statistics.median(v), 3),
+                  'p99_ms': round(v[int(0.99 * (n - 1))], 3)}
+    return out
+
+
+def compare(old_mod, adjacency, n):
+    """Today's ``stgp.py`` against ``old_mod``'s (the same weights, both traced as the live
+    predictor runs them): one forward pass and the 12-step predict, alternating."""
+    from ttcx_predictor.stgp import STGP
+    torch.manual_seed(0)
+    links = len(adjacency)
+    new = STGP(adjacency).eval()
+    old = old_mod.STGP(adjacency).eval()
+    old.load_state_dict(new.state_dict())
+    k = new.horizon
+    x = torch.randn(1, k, links, 2)
+    xt, yt = torch.randn(1, k, 2), torch.randn(1, k, 2)
+    y_in = torch.randn(1, k, links, 1)
+    with torch.no_grad(), warnings.catch_warnings():
+        warnings.simplefilter('ignore')
+        tr = {name: torch.jit.freeze(torch.jit.trace(m, (x, xt, y_in, yt)))
+              for name, m in (('old', old), ('new', new))}
+        fwd = alternate({name: (lambda t=t: t(x, xt, y_in, yt)) for name, t in tr.items()}, n)
+        old.enable_fast_inference(batch=1)
+        new.enable_fast_inference(batch=1)
+        ar = alternate({'old': lambda: old.predict(x, xt, yt),
+                        'new': lambda: new.predict(x, xt, yt)}, max(20, n // 10))
+        same = bool(torch.allclose(old.predict(x, xt, yt), new.predict(x, xt, yt), atol=1e-5))
+    return {'links': links, 'forward_traced': fwd, 'predict_12_steps_traced': ar,
+            'forward_speedup_p50': round(fwd['old']['p50_ms'] / fwd['new']['p50_ms'], 2),
+            'predict_speedup_p50': round(ar['old']['p50_ms'] / ar['new']['p50_ms'], 2),
+            'same_forecast': same}
+
+
 RESTART = """
 import time
 t0 = time.perf_counter()
@@ -129,17 +179,30 @@ def main():
     ap.add_argument('--restart-only', action='store_true',
                     help='only the respawn time to the first forecast (cold and warm cache)')
     ap.add_argument('--out', type=Path, default=ROOT / 'runs/bench/predictor.json')
+    ap.add_argument('--rev', help="also time stgp.py at this git revision (the same weights), "
+                    "alternating with today's in one process")
+    ap.add_argument('--default-malloc', action='store_true',
+                    help="leave glibc's malloc as it is (keep_freed_memory not called)")
     a = ap.parse_args()
     torch.set_num_threads(1)
     from ttcx_core.network import load_network
-    res = {'machine': f'{os.cpu_count()} cores, torch {torch.__version__}, 1 thread'}
+    from ttcx_predictor.forecaster import keep_freed_memory
+    res = {'machine': f'{os.cpu_count()} cores, torch {torch.__version__}, 1 thread',
+           'allocator_tuned': False if a.default_malloc else keep_freed_memory()}
     res['restart_to_first_forecast'] = restart()
     if a.restart_only:
         print(json.dumps(res, indent=2))
         return 0
-    res['flatbush'] = bench(load_network('flatbush').link_adjacency(), a.n)
-    res['grid_6x6'] = bench(grid_link_adjacency(6), a.n // 2)  # 120 links
-    res['grid_10x10'] = bench(grid_link_adjacency(10), a.n // 4)  # 360 links
+    graphs = {'flatbush': (load_network('flatbush').link_adjacency(), a.n),
+              'grid_6x6': (grid_link_adjacency(6), a.n // 2),  # 120 links
+              'grid_10x10': (grid_link_adjacency(10), a.n // 4)}  # 360 links
+    for name, (adj, n) in graphs.items():
+        res[name] = bench(adj, n)
+    if a.rev:
+        from bench_training import load_old
+        old_mod = load_old(a.rev)
+        res['against_rev'] = {'rev': a.rev, **{name: compare(old_mod, adj, n)
+                                               for name, (adj, n) in graphs.items()}}
     ckpt = ROOT / 'ros_ws/src/ttcx_predictor/models/flatbush_stgp.pt'
     if ckpt.is_file():
         h = torch.load(ckpt, weights_only=True)['trained']['history']

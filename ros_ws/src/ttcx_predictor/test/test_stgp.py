@@ -100,6 +100,20 @@ def test_the_fast_paths_equal_the_textbook_operations():
     s = torch.randn(3, 7, 12)
     s[..., 5:] = float('-inf')
     assert torch.allclose(softmax_last(s), torch.softmax(s, dim=-1), atol=1e-6)
+    # the last position of the convolution from a window (the decoder step's path)
+    window = torch.nn.functional.pad(x, (0, 0, 0, 0, 2, 0))[:, K - 1:K + 2]
+    assert torch.allclose(att.conv_last(att.q_conv, window), ref.permute(0, 2, 3, 1)[:, -1:],
+                          atol=1e-5)
+    # self-attention projects q, k and v in one matmul; three tensors take three: the same
+    for causal in (False, True):
+        assert torch.allclose(att(x, x, x, causal=causal),
+                              att(x, x.clone(), x.clone(), causal=causal), atol=1e-5)
+    # the mask: a masked key changes nothing; the same key unmasked does
+    y = x.clone()
+    y[:, -1] += 3.0
+    assert torch.allclose(att(x, x, x, causal=True)[:, :-1], att(y, y, y, causal=True)[:, :-1],
+                          atol=1e-5)
+    assert not torch.allclose(att(x, x, x)[:, :-1], att(y, y, y)[:, :-1], atol=1e-3)
 
 
 def test_fast_inference_gives_the_same_forecast():
@@ -112,6 +126,42 @@ def test_fast_inference_gives_the_same_forecast():
     assert set(m._fast) == set(m.fast_keys(1)) and len(m._fast) == 2  # encoder, one step
     assert not any(k.startswith('_fast') for k in m.state_dict())
     assert torch.allclose(m.predict(x, xt, yt), slow, atol=1e-5)
+    # the decoder step updates its state in place: nothing carries over between forecasts
+    other = m.predict(torch.randn(1, K, N, 2), xt, yt)
+    assert not torch.allclose(other, slow, atol=1e-3)
+    assert torch.allclose(m.predict(x, xt, yt), slow, atol=1e-5)
+
+
+def test_keeping_freed_memory_spares_the_page_faults_of_a_large_graph():
+    """At 360 links each forward pass allocates intermediates of 6 MB ([12, 360, 360]);
+    glibc maps blocks that large afresh, and every page faults in on first touch. With
+    ``keep_freed_memory`` the heap serves them again. Counted, not timed: page faults per
+    forward pass, in fresh interpreters."""
+    import subprocess
+    import sys
+    code = """
+import resource, sys, torch
+from ttcx_predictor.forecaster import keep_freed_memory
+from ttcx_predictor.stgp import STGP
+if sys.argv[1] == 'keep':
+    assert keep_freed_memory()
+torch.set_num_threads(1)
+n = 360
+adj = [[int(q == (p + 1) % n or q == (p * 7) % n) for q in range(n)] for p in range(n)]
+m = STGP(adj).eval()
+x, t, y = torch.randn(1, 12, n, 2), torch.randn(1, 12, 2), torch.randn(1, 12, n, 1)
+with torch.no_grad():
+    for _ in range(3):
+        m(x, t, y, t)
+    r0 = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+    for _ in range(5):
+        m(x, t, y, t)
+print((resource.getrusage(resource.RUSAGE_SELF).ru_minflt - r0) / 5)
+"""
+    faults = {mode: float(subprocess.run([sys.executable, '-c', code, mode], check=True,
+                                         capture_output=True, text=True).stdout)
+              for mode in ('default', 'keep')}
+    assert faults['default'] > 10 * max(faults['keep'], 100), faults
 
 
 def test_both_directions_let_a_link_hear_the_links_that_feed_it():

@@ -41,6 +41,28 @@ def resolve_model(name_or_path: str) -> Path:
 
 _LOADED = {}
 
+MMAP_THRESHOLD = 32 << 20  # glibc's largest; above it allocations are always mapped
+TRIM_THRESHOLD = 256 << 20
+
+
+def keep_freed_memory() -> bool:
+    """Tell glibc's malloc to serve blocks up to 32 MiB from its heap and keep up to 256 MiB of
+    freed memory instead of returning it to the kernel (``mallopt`` M_MMAP_THRESHOLD,
+    M_TRIM_THRESHOLD). Torch allocates every intermediate tensor afresh; by default a block over
+    glibc's moving threshold is a new mapping whose pages fault in, zeroed, on first touch:
+    on a 360-link graph one forward pass took 18,000 page faults and ~27 ms of kernel time
+    (``scripts/bench_predictor.py``). A process-wide setting, for processes that run the model
+    (the predictor, the benchmarks); a no-op (False) where there is no glibc."""
+    import ctypes
+    import ctypes.util
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library('c') or 'libc.so.6')
+        m_trim_threshold, m_mmap_threshold = -1, -3
+        return bool(libc.mallopt(m_mmap_threshold, MMAP_THRESHOLD)) and \
+            bool(libc.mallopt(m_trim_threshold, TRIM_THRESHOLD))
+    except (OSError, AttributeError):
+        return False
+
 
 def trace_cache_dir() -> Path:
     """Where traced models are kept: ``$TTCX_CACHE_DIR`` or ``~/.cache/ttcx``."""
@@ -75,8 +97,9 @@ def enable_fast_inference_cached(model, path: Path, batch: int = 1) -> str:
     not an error: the model is traced as before. :return: 'loaded', 'traced+saved' or 'traced'.
     """
     import warnings
-    # v3: the encoder and one decoder step (v1 traced whole forward passes per decoder length)
-    key = f'{_file_hash(path)[:32]}-torch{torch.__version__}-b{batch}-v3'
+    # v4: the decoder step updates its state in place (v3 returned it; v1 traced whole forward
+    # passes per decoder length)
+    key = f'{_file_hash(path)[:32]}-torch{torch.__version__}-b{batch}-v4'
     folder = trace_cache_dir() / key
     keys = model.fast_keys(batch)
     files = [folder / f'{kk[0]}.pt' for kk in keys]
@@ -139,6 +162,7 @@ class STGPForecaster:
     def __init__(self, checkpoint_path, link_ids: List[str], fingerprint: str = '',
                  control_step_min: float = 1.0, threads: int = 1):
         torch.set_num_threads(threads)
+        keep_freed_memory()
         self.model, ckpt = _load(str(resolve_model(str(checkpoint_path))), tuple(link_ids),
                                  fingerprint)
         self.norm = Normalizer.from_dict(ckpt['norm'])

@@ -73,17 +73,13 @@ class GraphConv(nn.Module):
             nn.init.xavier_uniform_(self.weight_up.weight)
 
     def forward(self, h: torch.Tensor) -> torch.Tensor:
-        """:param h: [batch, steps, links, d_model] -> same shape.
-
-        S = softmax(H Hᵀ/√d) is applied as exp(scores − max) with the row sum divided out after
-        the propagation ([links, d] instead of [links, links] divisions; the same numbers)."""
-        scores = h @ h.transpose(-1, -2) * (1.0 / math.sqrt(self.d_model))
-        e = (scores - scores.amax(dim=-1, keepdim=True)).exp()
-        inv = 1.0 / e.sum(dim=-1, keepdim=True)
-        out = (self.a_norm * e) @ self.weight(h)
+        """:param h: [batch, steps, links, d_model] -> same shape (torch's fused softmax; the
+        1/√d scale on H, [links, d] multiplications instead of [links, links])."""
+        s = torch.softmax((h * (1.0 / math.sqrt(self.d_model))) @ h.transpose(-1, -2), dim=-1)
+        out = (self.a_norm * s) @ self.weight(h)
         if self.directions == 2:
-            out = out + (self.a_norm_up * e) @ self.weight_up(h)
-        return F.gelu(out * inv)
+            out = out + (self.a_norm_up * s) @ self.weight_up(h)
+        return F.gelu(out)
 
 
 class LinkAttention(nn.Module):
@@ -140,8 +136,15 @@ class ConvAttention(nn.Module):
     def conv_last(self, conv: nn.Conv2d, window: torch.Tensor) -> torch.Tensor:
         """``_conv`` at the last position only. :param window: [b, kernel, n, d], the positions
         s - kernel + 1 .. s (zeros before the first step) -> [b, 1, n, d]"""
-        stacked = torch.cat([window[:, j] for j in range(self.kernel)], dim=-1)[:, None]
-        return F.linear(stacked, self._stacked_weight(conv), conv.bias)
+        return self.window_linear(window, self._stacked_weight(conv), conv.bias)
+
+    def window_linear(self, window: torch.Tensor, weight: torch.Tensor,
+                      bias: torch.Tensor) -> torch.Tensor:
+        """[b, kernel, n, d] -> [b, 1, n, out]: the window's positions side by side times
+        ``weight`` ([out, kernel * d], one or more ``_stacked_weight``s stacked)."""
+        b, k, n, d = window.shape
+        stacked = window.permute(0, 2, 1, 3).reshape(b, 1, n, k * d)
+        return F.linear(stacked, weight, bias)
 
     @staticmethod
     def _stacked_weight(conv: nn.Conv2d) -> torch.Tensor:
@@ -157,11 +160,15 @@ class ConvAttention(nn.Module):
                masked: Optional[torch.Tensor] = None) -> torch.Tensor:
         """Attention on split heads (``split_heads``); ``masked`` [tq, tk] or [tk] bool: keys
         left out. -> [b, tq, n, d]. Plain attention: on these small CPU tensors it is several
-        times faster than scaled_dot_product_attention's masked path."""
-        scores = (qh @ kh.transpose(-1, -2)) * (1.0 / math.sqrt(self.d_k))
+        times faster than scaled_dot_product_attention; the scale on the queries, the mask
+        added (-inf), the softmax's division after the values ([.., d_k] instead of [.., tk])."""
+        scores = (qh * (1.0 / math.sqrt(self.d_k))) @ kh.transpose(-1, -2)
         if masked is not None:
-            scores = scores.masked_fill(masked, float('-inf'))
-        att = softmax_last(scores) @ vh  # [b, n, heads, tq, d_k]
+            scores = scores + torch.zeros(masked.shape, dtype=scores.dtype,
+                                          device=scores.device).masked_fill(masked,
+                                                                            float('-inf'))
+        e = (scores - scores.amax(dim=-1, keepdim=True)).exp()
+        att = (e @ vh) / e.sum(dim=-1, keepdim=True)  # [b, n, heads, tq, d_k]
         b, n, _, tq, _ = att.shape
         return self.out(att.permute(0, 3, 1, 2, 4).reshape(b, tq, n, self.heads * self.d_k))
 
@@ -228,10 +235,11 @@ class DecoderLayer(nn.Module):
 
     def step(self, y: torch.Tensor, mem_k: torch.Tensor, mem_v: torch.Tensor,
              k_cache: torch.Tensor, v_cache: torch.Tensor, win_self: torch.Tensor,
-             win_cross: torch.Tensor, onehot: torch.Tensor, future: torch.Tensor):
+             win_cross: torch.Tensor, pos: torch.Tensor, future: torch.Tensor) -> torch.Tensor:
         """``forward`` at one new position s, given what the earlier positions left (inference,
         no dropout): the self-attention's keys and values of positions < s and the last
-        kernel - 1 inputs of the two attentions' query/key convolutions.
+        kernel - 1 inputs of the two attentions' query/key convolutions. The four caches are
+        updated in place (nothing is copied but the new position).
 
         :param y: [b, 1, n, d] the layer's input at s; :param mem_k, mem_v: the cross-attention's
             keys and values of the encoder memory, split ([b, n, heads, tk, d_k])
@@ -239,22 +247,27 @@ class DecoderLayer(nn.Module):
             not yet written); :param win_self, win_cross: [b, kernel - 1, n, d] the
             self-attention's input and the cross-attention's query input before s (zeros before
             the first step, as the causal convolutions pad)
-        :param onehot: [K, 1] float, 1 at s; :param future: [K] bool, positions after s
-        :return: output [b, 1, n, d] and the four updated caches
+        :param pos: [1] long, s; :param future: [K] bool, positions after s
+        :return: the layer's output [b, 1, n, d]
         """
         sa, ca = self.self_att, self.cross_att
         win = torch.cat([win_self, y], 1)
-        k_cache = k_cache * (1.0 - onehot) + sa.split_heads(sa.conv_last(sa.k_conv, win)) * onehot
-        v_cache = v_cache * (1.0 - onehot) + sa.split_heads(sa.v_proj(y)) * onehot
-        qh = sa.split_heads(sa.conv_last(sa.q_conv, win))
-        y = self.norms[0](y + sa.attend(qh, k_cache, v_cache, future))
+        d = sa.v_proj.out_features
+        qk = sa.window_linear(win, torch.cat([sa._stacked_weight(sa.q_conv),
+                                              sa._stacked_weight(sa.k_conv)]),
+                              torch.cat([sa.q_conv.bias, sa.k_conv.bias]))
+        k_cache.index_copy_(3, pos, sa.split_heads(qk[..., d:]))
+        v_cache.index_copy_(3, pos, sa.split_heads(sa.v_proj(y)))
+        win_self.copy_(win[:, 1:])
+        y = self.norms[0](y + sa.attend(sa.split_heads(qk[..., :d]), k_cache, v_cache, future))
         win_c = torch.cat([win_cross, y], 1)
+        win_cross.copy_(win_c[:, 1:])
         y = self.norms[1](y + ca.attend(ca.split_heads(ca.conv_last(ca.q_conv, win_c)),
                                         mem_k, mem_v))
         y = self.norms[2](y + self.gcn(y))
         if self.link_att is not None:
             y = self.link_norm(y + self.link_att(y))
-        return self.norms[3](y + self.ff(y)), k_cache, v_cache, win[:, 1:], win_c[:, 1:]
+        return self.norms[3](y + self.ff(y))
 
 
 class STGP(nn.Module):
@@ -327,7 +340,7 @@ class STGP(nn.Module):
             example = (mem_k, mem_v) + self.empty_decoder_state(batch) + (
                 torch.zeros(batch, 1, n, 1), torch.zeros(batch, 1, 2)) + self.position(0)
             self._fast[('step', batch)] = torch.jit.freeze(
-                torch.jit.trace(_DecoderStep(self).eval(), example))
+                torch.jit.trace(_DecoderStep(self).eval(), example, check_trace=False))
         return self
 
     def fast_keys(self, batch: int = 1):
@@ -394,36 +407,28 @@ class STGP(nn.Module):
         return kv, kv.clone(), win, win.clone()
 
     def position(self, s: int):
-        """``decode_step``'s position arguments for step s: a [K, 1] one-hot and a [K] mask of
-        the later positions."""
-        onehot = torch.zeros(self.horizon, 1)
-        onehot[s] = 1.0
-        return onehot, torch.arange(self.horizon) > s
+        """``decode_step``'s position arguments for step s: s as a [1] long tensor and a [K]
+        mask of the later positions."""
+        return torch.tensor([s]), torch.arange(self.horizon) > s
 
     def decode_step(self, mem_k, mem_v, k_cache, v_cache, win_self, win_cross,
-                    y_new: torch.Tensor, yt_new: torch.Tensor, onehot: torch.Tensor,
-                    future: torch.Tensor):
+                    y_new: torch.Tensor, yt_new: torch.Tensor, pos: torch.Tensor,
+                    future: torch.Tensor) -> torch.Tensor:
         """The decoder's output at one new position s (``position(s)``) alone: the same as
         ``decode``'s at s on the inputs up to s (the decoder is causal), from the state the
-        earlier steps left. :param y_new: [b, 1, n, 1] decoder input at s; :param yt_new:
-        [b, 1, 2] its time of day. -> (output [b, 1, n] or [b, 1, n, 2], the new state)"""
+        earlier steps left (``empty_decoder_state``), which it updates in place.
+        :param y_new: [b, 1, n, 1] decoder input at s; :param yt_new: [b, 1, 2] its time of
+        day. -> [b, 1, n], or [b, 1, n, 2] with the speed head"""
         n = y_new.shape[2]
         yt = yt_new[:, :, None, :].expand(-1, -1, n, -1)
-        emb = (onehot * self.step_embedding[self.horizon:2 * self.horizon]).sum(0)
+        emb = self.step_embedding[self.horizon:2 * self.horizon].index_select(0, pos)
         g = self.embed_y(torch.cat([y_new, yt], -1)) + self.link_embedding + emb
-        ks, vs, ws, wc = [], [], [], []
         for i, layer in enumerate(self.decoder):
-            g, kc, vc, w1, w2 = layer.step(g, mem_k[i], mem_v[i], k_cache[i], v_cache[i],
-                                           win_self[i], win_cross[i], onehot, future)
-            ks.append(kc)
-            vs.append(vc)
-            ws.append(w1)
-            wc.append(w2)
+            g = layer.step(g, mem_k[i], mem_v[i], k_cache[i], v_cache[i], win_self[i],
+                           win_cross[i], pos, future)
         if self.speed_head is not None:
-            out = torch.cat([self.head(g), self.speed_head(g)], -1)
-        else:
-            out = self.head(g).squeeze(-1)
-        return out, torch.stack(ks), torch.stack(vs), torch.stack(ws), torch.stack(wc)
+            return torch.cat([self.head(g), self.speed_head(g)], -1)
+        return self.head(g).squeeze(-1)
 
     @torch.no_grad()
     def predict(self, x: torch.Tensor, x_time: torch.Tensor, y_time: torch.Tensor,
@@ -444,7 +449,7 @@ class STGP(nn.Module):
         step = self._fast.get(('step', b), self.decode_step)
         outs = []
         for s in range(steps):
-            out, *state = step(mem_k, mem_v, *state, y, y_time[:, s:s + 1], *self.position(s))
+            out = step(mem_k, mem_v, *state, y, y_time[:, s:s + 1], *self.position(s))
             outs.append(out)
             y = (out[..., :1] if self.speed_head is not None else out[..., None])
         return torch.cat(outs, dim=1)
