@@ -45,6 +45,9 @@ def dry_run(graph: str, given: dict, run_dir: Path, env) -> dict:
         if '__node:=' not in line:  # a notice, e.g. a user's scenario's args
             continue
         words = shlex.split(line)
+        nice = 0
+        if words[0] == 'nice':  # nice -n N <command>
+            nice, words = int(words[2]), words[3:]
         name = next(w.split(':=')[1] for w in words if w.startswith('__node:='))
         exe = Path(words[0])
         files = [Path(words[i + 1]) for i, w in enumerate(words) if w == '--params-file']
@@ -52,14 +55,14 @@ def dry_run(graph: str, given: dict, run_dir: Path, env) -> dict:
         params = yaml.safe_load(mine.read_text())[name]['ros__parameters'] if mine in files \
             else {}
         out[name] = (exe.parent.name, exe.name, [f.resolve() for f in files if f != mine],
-                     typed(params))
+                     typed(params), nice)
     return out
 
 
 def launched(graph: str, given: dict, run_dir: Path) -> dict:
     nodes = fake_launch.run(LAUNCH_DIR / f'{graph}.launch.py', run_dir=str(run_dir), **given)
     return {n.name: (n.package, n.executable, [f.resolve() for f in n.params_files],
-                     typed(n.parameters)) for n in nodes}
+                     typed(n.parameters), n.nice) for n in nodes}
 
 
 CASES = {

@@ -168,3 +168,36 @@ def test_the_executor_option_reaches_every_node_and_only_allowed_nodes_spin_on_e
     assert not events_allowed([Bridge, Plain]) and not events_allowed([])
     monkeypatch.setenv(ENV_EXECUTOR, 'single')
     assert not events_allowed([Bridge])
+
+
+def test_a_node_with_nice_runs_below_the_others_and_a_bad_nice_is_refused(spawn, ros_env,
+                                                                            tmp_path):
+    """Each node is its own session, so with autogroup scheduling its session's group carries
+    the priority (/proc/<pid>/autogroup); the process's own nice is set too."""
+    graph = tmp_path / 'nice.yaml'
+    graph.write_text(open(GRAPH).read().replace(
+        '    parameters: {scenario: "${scenario}"}',
+        '    parameters: {scenario: "${scenario}"}\n    nice: 7'))
+    proc, out = spawn(LAUNCH + [str(graph), '--log-dir', str(tmp_path / 'run')], ros_env)
+    network, controller = pid_of(out, 'network'), pid_of(out, 'controller_1')
+    out.wait_for('camera 1 at node 1: policy round_robin', timeout=30)
+    for pid, nice in ((network, 7), (controller, 0)):
+        autogroup = f'/proc/{pid}/autogroup'
+        if os.path.exists(autogroup):
+            assert open(autogroup).read().split()[-1] == str(nice)
+        assert os.getpriority(os.PRIO_PROCESS, pid) == nice
+    os.killpg(proc.pid, signal.SIGINT)
+    assert proc.wait(timeout=30) == 0, out.text()
+    # --dry-run shows it as a shell would start it; --no-nice drops it
+    for extra, shown in (((), True), (('--no-nice',), False)):
+        p, o = spawn(LAUNCH + [str(graph), '--dry-run', '--log-dir', str(tmp_path / 'dry'),
+                               *extra], ros_env)
+        assert p.wait(timeout=30) == 0
+        lines = [ln for ln in o.text().splitlines() if '__node:=network' in ln]
+        assert lines and lines[0].startswith('nice -n 7 ') == shown, lines
+    for bad in ('25', 'high', 'true'):
+        graph.write_text(open(GRAPH).read().replace(
+            '    parameters: {scenario: "${scenario}"}',
+            f'    parameters: {{scenario: "${{scenario}}"}}\n    nice: {bad}'))
+        text = run_and_fail(spawn, ros_env, str(graph))
+        assert 'nodes[0].nice' in text and 'not an integer from 0 to 19' in text, text

@@ -127,6 +127,17 @@ class Started:
     required: bool = False
     respawn: bool = False
     arguments: List[str] = field(default_factory=list)
+    nice: int = 0  # prefix='nice -n N'
+
+
+def prefix_nice(prefix) -> int:
+    """N of a Node's ``prefix='nice -n N'``; 0 without a prefix. Any other prefix is refused."""
+    if prefix is None:
+        return 0
+    words = str(prefix).split()
+    if len(words) != 3 or words[:2] != ['nice', '-n'] or not words[2].isdigit():
+        raise LaunchError(f'unexpected prefix {prefix!r}')
+    return int(words[2])
 
 
 class Context:
@@ -239,7 +250,8 @@ def run(path: Path, **given) -> List[Started]:
                     params_files=files, parameters=params,
                     required=isinstance(e.kwargs.get('on_exit'), Shutdown),
                     respawn=bool(e.kwargs.get('respawn', False)),
-                    arguments=[perform(a, context) for a in e.kwargs.get('arguments', [])]))
+                    arguments=[perform(a, context) for a in e.kwargs.get('arguments', [])],
+                    nice=prefix_nice(e.kwargs.get('prefix'))))
             elif not isinstance(e, (DeclareLaunchArgument, Action)):
                 raise LaunchError(f'unexpected launch entity {e!r}')
 

@@ -38,6 +38,8 @@ Graph file::
                                   # respawn: only when it exits 0 or its respawns run out)
         respawn: false            # true: restart it when it dies
         respawn_delay: 0.25       # seconds before the first respawn, doubled for each next one
+        nice: 0                   # 1-19: below the other nodes when the CPU is short (an
+                                  # observer: monitor, dashboard); --no-nice ignores it
       - name: controller_${camera}
         per_camera: true          # one instance per camera; or a string of comma-separated
         ...                       #   camera ids, e.g. "${vision}" ("all"; "" = no instance)
@@ -66,7 +68,7 @@ import yaml
 
 OK_SHUTDOWN_CODES = {0, -signal.SIGINT, 130, -signal.SIGTERM, 143}
 NODE_KEYS = {'name', 'package', 'executable', 'params', 'parameters', 'per_camera', 'required',
-             'respawn', 'respawn_delay', 'args'}
+             'respawn', 'respawn_delay', 'args', 'nice'}
 GRAPH_KEYS = {'name', 'description', 'args', 'cameras', 'cameras_from', 'use_sim_time', 'nodes'}
 BUILT_IN_ARGS = ('run_dir', 'camera_ids')  # the run folder; the run's camera ids (a list)
 CAMERAS_FROM_KEYS = {'package', 'executable', 'args', 'user_scenario_args'}
@@ -74,6 +76,29 @@ CAMERAS_FROM_KEYS = {'package', 'executable', 'args', 'user_scenario_args'}
 
 RESPAWN_DELAY_S = 0.25  # default wait before a node's first respawn [s]
 RESPAWN_DELAY_MAX_S = 30.0
+
+
+def lower_priority(pid: int, nice: int) -> str:
+    """Run process ``pid`` at ``nice`` (0-19) below the others. Each node starts in its own
+    session, and with the kernel's autogroup scheduling (``/proc/sys/kernel/sched_autogroup_
+    enabled``) a session is its own group: CPU time is shared between groups first, so a
+    process's own nice value changes nothing against the other nodes; the group's nice
+    (``/proc/<pid>/autogroup``) does, for all its threads. The process's nice is set too, for
+    kernels without autogroup (its threads started later inherit it; the node has started none
+    yet). Raising a nice value needs no privilege. :return: '' or what failed."""
+    problems = []
+    try:
+        with open(f'/proc/{pid}/autogroup', 'w') as f:
+            f.write(str(nice))
+    except FileNotFoundError:
+        pass  # no autogroup scheduling: the process's nice is what counts
+    except OSError as e:
+        problems.append(f'autogroup: {e}')
+    try:
+        os.setpriority(os.PRIO_PROCESS, pid, nice)
+    except OSError as e:
+        problems.append(f'setpriority: {e}')
+    return '; '.join(problems)
 
 
 def respawn_delay(first_s: float, respawn: int) -> float:
@@ -101,6 +126,7 @@ class NodeSpec:
     template: str = ''  # a per-camera node: its graph name (controller_${camera})
     members: List['NodeSpec'] = field(default_factory=list)  # a node group: its nodes
     group_executor: str = 'events'  # a node group's executor: events | single
+    nice: int = 0  # 0-19: its scheduling priority below the others' (lower_priority)
 
 
 @dataclass
@@ -314,6 +340,11 @@ def load_graph(path: Path, args, run_dir: Optional[Path] = None) -> List[NodeSpe
         for key in ('name', 'package', 'executable'):
             if not isinstance(raw.get(key), str) or not raw[key]:
                 raise GraphError(f'{where}.{key}: required string')
+        nice = raw.get('nice', 0)
+        if isinstance(nice, bool) or not isinstance(nice, int) or not 0 <= nice <= 19:
+            raise GraphError(f'{where}.nice: {nice!r} is not an integer from 0 to 19')
+        if getattr(args, 'no_nice', False):
+            nice = 0
         instances = [{'camera': c} for c in per_camera(raw.get('per_camera', False), cameras,
                                                       env, f'{where}.per_camera')]
         if not raw.get('per_camera'):
@@ -337,7 +368,8 @@ def load_graph(path: Path, args, run_dir: Optional[Path] = None) -> List[NodeSpe
                                   respawn=bool(raw.get('respawn', False)) or args.respawn,
                                   respawn_delay=float(raw.get('respawn_delay',
                                                               RESPAWN_DELAY_S)),
-                                  template=raw['name'] if raw.get('per_camera') else ''))
+                                  template=raw['name'] if raw.get('per_camera') else '',
+                                  nice=nice))
     names = [s.name for s in specs]
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:
@@ -410,7 +442,8 @@ def group_specs(specs: List[NodeSpec], groups: List[str],
                                  required=any(m.required for m in chunk),
                                  respawn=any(m.respawn for m in chunk),
                                  respawn_delay=max(m.respawn_delay for m in chunk),
-                                 members=chunk, group_executor=executor))
+                                 members=chunk, group_executor=executor,
+                                 nice=min(m.nice for m in chunk)))
         before = len([s for s in specs[:first] if s not in members])
         specs = rest[:before] + made + rest[before:]
     names = [s.name for s in specs]
@@ -508,6 +541,10 @@ class Launcher:
                                       stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
                                       start_new_session=True)
         proc.started = time.monotonic()
+        if proc.spec.nice:
+            problem = lower_priority(proc.popen.pid, proc.spec.nice)
+            if problem:
+                self.say(f'{proc.spec.name}: nice {proc.spec.nice} not applied ({problem})')
         proc.reader = threading.Thread(target=self._pump, args=(proc, proc.popen, log),
                                        daemon=True)
         proc.reader.start()
@@ -718,6 +755,8 @@ def parse_args(argv=None):
     ap.add_argument('--domain-id', type=int, help='ROS_DOMAIN_ID (default: ROS_DOMAIN_ID or a '
                                                   'free one)')
     ap.add_argument('--respawn', action='store_true', help='respawn every node that dies')
+    ap.add_argument('--no-nice', action='store_true',
+                    help="ignore the graph's nice keys: every node at the launcher's priority")
     ap.add_argument('--max-respawns', type=int, default=5, help='per node (default 5)')
     ap.add_argument('--duration', type=float, help='stop cleanly after this many seconds')
     ap.add_argument('--sigint-timeout', type=float, default=10.0,
@@ -744,8 +783,9 @@ def main(argv=None) -> int:
     launcher = Launcher(specs, env, run_dir, args.max_respawns, args.sigint_timeout,
                         color=sys.stdout.isatty())
     if args.dry_run:
-        for s in specs:
-            print(shlex.join(launcher.command(s)))
+        for s in specs:  # as a shell would start it (the launcher lowers the priority itself)
+            print(shlex.join((['nice', '-n', str(s.nice)] if s.nice else [])
+                             + launcher.command(s)))
         return 0
     launcher.say(f'graph {args.graph} : {len(specs)} nodes, ROS_DOMAIN_ID={env["ROS_DOMAIN_ID"]}, '
                  f'discovery {env["ROS_AUTOMATIC_DISCOVERY_RANGE"]}, logs in {run_dir}')

@@ -18,6 +18,7 @@ generated file:
   over the cameras and ``per_camera: "${vision}"`` over the ids that arg names (``all``; ``""``
   starts none), as the launcher does;
 - ``required: true`` becomes ``on_exit=Shutdown()``, ``respawn`` / ``respawn_delay`` the Node's,
+  ``nice: N`` ``prefix='nice -n N'``,
   ``params: [<package>/<file>]`` ``share/<package>/config/<file>``; string parameters are wrapped
   in ``ParameterValue(..., value_type=str)`` so that ``camera_id: "1"`` stays a string.
 """
@@ -350,6 +351,8 @@ class Writer:
                           f'{self.value(list(raw["args"]), env, known)}],')
             if raw.get('required'):
                 self.emit(f'{indent}    on_exit=Shutdown(),')
+            if raw.get('nice'):  # ros2 launch starts nodes in its own session: nice suffices
+                self.emit(f"{indent}    prefix='nice -n {int(raw['nice'])}',")
             if raw.get('respawn'):
                 self.emit(f'{indent}    respawn=True, '
                           f'respawn_delay={float(raw.get("respawn_delay", RESPAWN_DELAY_S))!r},')
