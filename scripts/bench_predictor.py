@@ -38,15 +38,8 @@ def grid_link_adjacency(side: int):
 
 
 def timeit(fn, n):
-    for _ in range(10):
-        fn()
-    ts = []
-    for _ in range(n):
-        t0 = time.perf_counter()
-        fn()
-        ts.append((time.perf_counter() - t0) * 1000)
-    ts.sort()
-    return {'p50_ms': round(statistics.median(ts), 3), 'p99_ms': round(ts[int(0.99 * (n - 1))], 3)}
+    """p50/p99 (ms) of n calls of ``fn`` after 10 warm-up calls."""
+    return alternate({'fn': fn}, n, warmup=10)['fn']
 
 
 def bench(adjacency, n):
@@ -87,11 +80,11 @@ def bench(adjacency, n):
             'forward_traced_over_persistence_p50': round(fwd_fast['p50_ms'] / pers['p50_ms'], 1)}
 
 
-def alternate(fns, n):
+def alternate(fns, n, warmup=5):
     """Time the callables of ``fns`` (name -> fn) in turns, n rounds, so that load on the
     machine hits all alike; p50/p99 of each (ms)."""
     for fn in fns.values():
-        for _ in range(5):
+        for _ in range(warmup):
             fn()
     ts = {k: [] for k in fns}
     for _ in range(n):

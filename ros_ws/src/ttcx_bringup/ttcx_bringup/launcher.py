@@ -84,8 +84,9 @@ def lower_priority(pid: int, nice: int) -> str:
     enabled``) a session is its own group: CPU time is shared between groups first, so a
     process's own nice value changes nothing against the other nodes; the group's nice
     (``/proc/<pid>/autogroup``) does, for all its threads. The process's nice is set too, for
-    kernels without autogroup (its threads started later inherit it; the node has started none
-    yet). Raising a nice value needs no privilege. :return: '' or what failed."""
+    kernels without autogroup (threads started later inherit it; a node just spawned is normally
+    still importing, with none yet). Raising a nice value needs no privilege. :return: '' or
+    what failed."""
     problems = []
     try:
         with open(f'/proc/{pid}/autogroup', 'w') as f:

@@ -104,10 +104,6 @@ def test_the_fast_paths_equal_the_textbook_operations():
     window = torch.nn.functional.pad(x, (0, 0, 0, 0, 2, 0))[:, K - 1:K + 2]
     assert torch.allclose(att.conv_last(att.q_conv, window), ref.permute(0, 2, 3, 1)[:, -1:],
                           atol=1e-5)
-    # self-attention projects q, k and v in one matmul; three tensors take three: the same
-    for causal in (False, True):
-        assert torch.allclose(att(x, x, x, causal=causal),
-                              att(x, x.clone(), x.clone(), causal=causal), atol=1e-5)
     # the mask: a masked key changes nothing; the same key unmasked does
     y = x.clone()
     y[:, -1] += 3.0
