@@ -78,21 +78,18 @@ nodes:
     package: ttcx_sim_bridge
     executable: monitor
     params: [ttcx_sim_bridge/monitor.yaml]
-    nice: 10           # an observer: below the decision path when the CPU is short
     parameters: {output_dir: "${run_dir}", title: "TTC-X on ${scenario}, seed ${seed}",
                  use_sim_time: true}
   - name: route_planner # plan_route service; with origin/destination: the re-planned trip
     package: ttcx_controller
     executable: route_planner
     params: [ttcx_controller/route_planner.yaml]
-    nice: 10           # an observer: below the decision path when the CPU is short
     parameters: {trip_origin: "${origin}", trip_destination: "${destination}",
                  trip_start_min: "${trip_start_min}", use_sim_time: true}
   - name: dashboard    # the live view; its address is printed at start (docs/dashboard.md)
     package: ttcx_dashboard
     executable: dashboard
     params: [ttcx_dashboard/dashboard.yaml]
-    nice: 10           # an observer: below the decision path when the CPU is short
     parameters: {host: "${dashboard_host}", port: "${dashboard_port}",
                  token_file: "${dashboard_token_file}",
                  foxglove_port: "${dashboard_foxglove_port}"}

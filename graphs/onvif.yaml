@@ -40,7 +40,6 @@ nodes:
     package: ttcx_dashboard
     executable: dashboard
     params: [ttcx_dashboard/dashboard.yaml]
-    nice: 10           # an observer: below the decision path when the CPU is short
     parameters: {host: "${dashboard_host}", port: "${dashboard_port}",
                  token_file: "${dashboard_token_file}",
                  foxglove_port: "${dashboard_foxglove_port}"}

@@ -257,7 +257,6 @@ def _nodes(context):
     nodes.append(Node(
         package='ttcx_sim_bridge', executable='monitor',
         name='monitor', output='screen',
-        prefix='nice -n 10',
         parameters=[
             _config('ttcx_sim_bridge', 'monitor.yaml'),
             _params({
@@ -269,7 +268,6 @@ def _nodes(context):
     nodes.append(Node(
         package='ttcx_controller', executable='route_planner',
         name='route_planner', output='screen',
-        prefix='nice -n 10',
         parameters=[
             _config('ttcx_controller', 'route_planner.yaml'),
             _params({
@@ -282,7 +280,6 @@ def _nodes(context):
     nodes.append(Node(
         package='ttcx_dashboard', executable='dashboard',
         name='dashboard', output='screen',
-        prefix='nice -n 10',
         parameters=[
             _config('ttcx_dashboard', 'dashboard.yaml'),
             _params({

@@ -149,7 +149,6 @@ def _nodes(context):
     nodes.append(Node(
         package='ttcx_dashboard', executable='dashboard',
         name='dashboard', output='screen',
-        prefix='nice -n 10',
         parameters=[
             _config('ttcx_dashboard', 'dashboard.yaml'),
             _params({
