@@ -55,3 +55,22 @@ def test_the_launcher_reads_a_watchdog_exit_as_the_code_the_node_meant(tmp_path,
     assert 'meant: exit code 3' in capsys.readouterr().out
     proc.popen.returncode = -signal.SIGKILL  # anything else is what it is
     assert launcher.exit_code(proc) == -signal.SIGKILL
+
+
+LAGGING = [sys.executable, str(ROOT / 'tests/helpers/lagging_recorder.py')]
+
+
+@pytest.mark.parametrize('executor', ['events', 'single'])
+@pytest.mark.parametrize('drain', ['drain', 'nodrain'])
+def test_a_recording_node_stopped_while_it_lags_still_handles_what_it_was_sent(
+        spawn, ros_env, tmp_path, executor, drain):
+    """The monitor and the recorder (DRAIN_AT_EXIT) handle, after the stop, what their readers
+    already hold: a monitor behind the graph on a busy machine once wrote a trace 5 steps short.
+    The control (nodrain) is how every node stopped before: at once, the queue unread."""
+    proc, out = spawn(LAGGING + [drain, executor], ros_env)
+    out.wait_for('SENT 50', timeout=120)  # acknowledged: all 50 are in its reader's queue
+    proc.send_signal(signal.SIGINT)  # the callback it lags in returns only now
+    assert proc.wait(timeout=120) == 0, out.text()
+    out.wait_for('HANDLED', timeout=60)
+    handled = int(out.text().split('HANDLED ')[1].split()[0])
+    assert handled == (50 if drain == 'drain' else 0), out.text()

@@ -76,6 +76,11 @@ class Health:
         _, n, stale = self.inputs.get(name, (None, 0, None))
         self.inputs[name] = (self.clock(), n + 1, stale)
 
+    @property
+    def heard_total(self) -> int:
+        """Messages heard on all inputs together (accepted or not)."""
+        return sum(n for _, n, _ in self.inputs.values())
+
     def age(self, name: str) -> Optional[float]:
         last = self.inputs.get(name, (None, 0, None))[0]
         return None if last is None else self.clock() - last

@@ -47,6 +47,7 @@ def default_output() -> str:
 
 
 class Recorder(Node):
+    DRAIN_AT_EXIT = True  # what it was sent before the stop is in the bag (ros_io.drain_inputs)
 
     def __init__(self):
         super().__init__('recorder')

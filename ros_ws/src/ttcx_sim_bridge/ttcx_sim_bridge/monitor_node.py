@@ -24,6 +24,7 @@ from .monitor import RunSummary
 
 class Monitor(Node):
     EVENTS_EXECUTOR = True  # subscriptions and wall-clock timers only
+    DRAIN_AT_EXIT = True  # what it was sent before the stop is in the trace (ros_io.drain_inputs)
 
     def __init__(self):
         super().__init__('monitor')

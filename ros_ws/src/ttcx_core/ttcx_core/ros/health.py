@@ -51,6 +51,10 @@ class NodeHealth:
         self.core.set_error(reason)
 
     @property
+    def heard_total(self) -> int:
+        return self.core.heard_total
+
+    @property
     def rejected(self) -> Counter:
         return self.core.rejected
 

@@ -154,6 +154,12 @@ def events_allowed(makers) -> bool:
 
 
 _spinning_events = False
+_stop = threading.Event()  # the running process's: set by SIGINT/SIGTERM (run_nodes)
+
+
+def stopping() -> bool:
+    """Whether this process was asked to stop (SIGINT/SIGTERM): a long callback can end early."""
+    return _stop.is_set()
 
 
 def events_executor_running() -> bool:
@@ -205,11 +211,11 @@ def run_nodes(makers: List[Callable[[], Node]], args=None, threads: int = 1,
     if problem:  # never fall back to an unsecured graph silently
         print(f'[{sys.argv[0].rsplit("/", 1)[-1]}] fatal: {problem}', file=sys.stderr, flush=True)
         return 2
-    global _spinning_events
+    global _spinning_events, _stop
     if events_executor is None:
         events_executor = threads == 1 and events_allowed(makers)
     _spinning_events = events_executor
-    stop = threading.Event()
+    stop = _stop = threading.Event()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     grace_s = teardown_grace_s()
     _watch_stop_signals(stop, grace_s)
@@ -228,6 +234,7 @@ def run_nodes(makers: List[Callable[[], Node]], args=None, threads: int = 1,
             executor.add_node(nodes[-1])
         while not stop.is_set() and rclpy.ok():
             executor.spin_once(timeout_sec=0.1)
+        drain_inputs(executor, nodes, min(grace_s / 2, DRAIN_S))
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except SystemExit as e:
@@ -247,6 +254,31 @@ def run_nodes(makers: List[Callable[[], Node]], args=None, threads: int = 1,
         arm_teardown_watchdog(min(grace_s, RCL_TEARDOWN_S))
         rclpy.try_shutdown()
     return code
+
+
+DRAIN_S = 3.0  # the most a recording node spends at shutdown on what it was already sent
+
+
+def drain_inputs(executor, nodes: List[Node], budget_s: float, quiet_spins: int = 3) -> int:
+    """Before a recording node is destroyed (class attribute ``DRAIN_AT_EXIT = True``: the
+    monitor, the recorder), handle what its readers already hold: a node that lagged behind the
+    graph (a busy machine) would otherwise write its trace or bag without the last steps, which
+    the publisher saw acknowledged. Spins until ``quiet_spins`` slices in a row hear nothing new
+    on any input of those nodes (their ``health.heard_total``), for at most ``budget_s``.
+    :return: messages handled during the drain."""
+    drained = [n for n in nodes if getattr(n, 'DRAIN_AT_EXIT', False)
+               and getattr(n, 'health', None) is not None]
+    if not drained or not rclpy.ok():
+        return 0
+    heard = lambda: sum(n.health.heard_total for n in drained)  # noqa: E731
+    start = before = heard()
+    quiet, end = 0, time.monotonic() + budget_s
+    while quiet < quiet_spins and time.monotonic() < end and rclpy.ok():
+        executor.spin_once(timeout_sec=0.1)
+        now = heard()
+        quiet = quiet + 1 if now == before else 0
+        before = now
+    return before - start
 
 
 def _final_health(nodes: List[Node], wait_s: float = 1.0):
