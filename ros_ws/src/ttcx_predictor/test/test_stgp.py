@@ -130,17 +130,22 @@ def test_fast_inference_gives_the_same_forecast():
 
 def test_keeping_freed_memory_spares_the_page_faults_of_a_large_graph():
     """At 360 links each forward pass allocates intermediates of 6 MB ([12, 360, 360]);
-    glibc maps blocks that large afresh, and every page faults in on first touch. With
+    a block that glibc maps afresh faults in, page by page, on first touch. With
     ``keep_freed_memory`` the heap serves them again. Counted, not timed: page faults per
-    forward pass, in fresh interpreters."""
+    forward pass, in fresh interpreters. The control maps every block of 1 MiB or more afresh
+    (a fixed mmap threshold): glibc's default threshold moves with what the process freed
+    before, so the default's count is not a fixed number (~15,900 a pass in most runs, once
+    304 in a fresh-clone CI run) and is not what is compared."""
     import subprocess
     import sys
     code = """
-import resource, sys, torch
+import ctypes, ctypes.util, resource, sys, torch
 from ttcx_predictor.forecaster import keep_freed_memory
 from ttcx_predictor.stgp import STGP
 if sys.argv[1] == 'keep':
     assert keep_freed_memory()
+else:  # M_MMAP_THRESHOLD fixed at 1 MiB: every large block a new mapping
+    assert ctypes.CDLL(ctypes.util.find_library('c') or 'libc.so.6').mallopt(-3, 1 << 20)
 torch.set_num_threads(1)
 n = 360
 adj = [[int(q == (p + 1) % n or q == (p * 7) % n) for q in range(n)] for p in range(n)]
@@ -156,8 +161,8 @@ print((resource.getrusage(resource.RUSAGE_SELF).ru_minflt - r0) / 5)
 """
     faults = {mode: float(subprocess.run([sys.executable, '-c', code, mode], check=True,
                                          capture_output=True, text=True).stdout)
-              for mode in ('default', 'keep')}
-    assert faults['default'] > 10 * max(faults['keep'], 100), faults
+              for mode in ('fresh', 'keep')}
+    assert faults['fresh'] > 10 * max(faults['keep'], 100), faults
 
 
 def test_both_directions_let_a_link_hear_the_links_that_feed_it():
