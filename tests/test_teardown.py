@@ -74,3 +74,5 @@ def test_a_recording_node_stopped_while_it_lags_still_handles_what_it_was_sent(
     out.wait_for('HANDLED', timeout=60)
     handled = int(out.text().split('HANDLED ')[1].split()[0])
     assert handled == (50 if drain == 'drain' else 0), out.text()
+    assert ('handled 50 messages that had arrived before the stop' in out.text()) == \
+        (drain == 'drain'), out.text()

@@ -234,7 +234,10 @@ def run_nodes(makers: List[Callable[[], Node]], args=None, threads: int = 1,
             executor.add_node(nodes[-1])
         while not stop.is_set() and rclpy.ok():
             executor.spin_once(timeout_sec=0.1)
-        drain_inputs(executor, nodes, min(grace_s / 2, DRAIN_S))
+        drained = drain_inputs(executor, nodes, min(grace_s / 2, DRAIN_S))
+        if drained:  # how far behind it was: the fault drill's logs show it
+            nodes[0].get_logger().info(f'handled {drained} messages that had arrived before '
+                                       'the stop')
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except SystemExit as e:
