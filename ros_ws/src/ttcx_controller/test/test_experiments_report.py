@@ -1,12 +1,14 @@
-"""The experiments' graph-against-in-process comparison and the link report's two averagings,
-on hand-made traces (no episode runs)."""
+"""The experiments' graph-against-in-process comparison, the link report's two averagings and
+the route report's legs before and after a closure is seen, on hand-made traces (no episode
+runs)."""
 
 import json
 
 import numpy as np
 
-from ttcx_controller.episode import EpisodeSpec
-from ttcx_controller.experiments.report import report_link
+from ttcx_controller.episode import EpisodeSpec, incidents_arg
+from ttcx_controller.experiments.report import report_link, report_route
+from ttcx_controller.experiments.routes import route_metrics
 from ttcx_controller.experiments.run import compare_traces, comparison_text, graph_comparisons
 from ttcx_core.network import load_network
 
@@ -84,3 +86,47 @@ def test_the_link_report_gives_both_averagings(tmp_path):
     assert rows[0] == 'task,averaging,link,variant,mae,mae_std'
     assert f'reconstruction_mae,whole_day,{links[0]},picol_3,40.0,0.0' in rows
     assert (tmp_path / 'coverage_node1.png').is_file()
+
+
+def test_the_route_report_tells_the_legs_planned_before_the_closure_was_seen(tmp_path):
+    """2-1 (on the fastest 12 -> 8 route) closes at minute 5; picol's state shows it from step
+    7 (a camera looks at it then), picol_0's at once, predictor-only's never. Legs planned on
+    steps 5 and 6 go through the closed link: wrong, but no planner on that state could know."""
+    net = load_network('flatbush')
+    links = list(net.link_ids)
+    j = links.index('2-1')
+    n, closed = 14, 5
+    free = np.array([lk.length_m / lk.speed_limit for lk in net.links])
+    truth_tt = np.tile(free, (n, 1))
+    truth_tt[closed:, j] = np.inf
+
+    def trace(seen_from):
+        fused_tt = truth_tt.copy()
+        observed = np.zeros((n, len(links)), dtype=bool)
+        if seen_from is None:
+            fused_tt[:, j] = free[j]
+        else:
+            fused_tt[closed:seen_from, j] = free[j]
+            observed[seen_from:, j] = True
+        return {'steps': np.arange(n), 'start_s': np.float64(0.0), 'step_s': np.float64(60.0),
+                'link_ids': np.array(links), 'truth_tt': truth_tt, 'fused_tt': fused_tt,
+                'observed': observed}
+
+    traces = {'picol': trace(7), 'picol_0': trace(closed), 'predictor_only': trace(None)}
+    base = EpisodeSpec(end_min=n, incidents=incidents_arg(['2-1@5+60']), origin='12',
+                       destination='8')
+    departures = [3.0, 4.0, 5.0, 6.0]
+    m = route_metrics(net, traces, base, departures)
+    assert m['picol']['visible_lag'] == 2 and m['picol_0']['visible_lag'] == 0
+    assert m['truth']['visible_lag'] == 0 and m['predictor_only']['visible_lag'] is None
+    assert m['picol']['wrong_before_visible'] > 0 and m['picol']['wrong_after_visible'] == 0
+    assert m['picol']['correct_after'] < 1.0 and m['picol']['correct_after_visible'] == 1.0
+    assert m['picol_0']['correct_after'] == 1.0 and m['truth']['correct_after'] == 1.0
+    # re-planned in the step the closure is seen (it was on the route before)
+    assert m['picol']['replan_lag'] == 0
+    text = report_route(net, {0: traces}, tmp_path, base, departures)
+    assert '| picol | ' in text and '| picol_0 | 100.0 ± 0.0 % | 100.0 ± 0.0 % | 0.0 ± 0.0 ' \
+        '(max 0) |' in text
+    assert '| predictor_only | ' in text and '| n/a | never |' in text
+    assert f"picol {m['picol']['wrong_before_visible']} / 0" in text
+    assert (tmp_path / 'route.png').is_file()

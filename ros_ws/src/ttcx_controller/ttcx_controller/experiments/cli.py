@@ -81,8 +81,8 @@ def main(argv=None) -> int:
             return 2
     if grid:
         names = (names if a.variants else []) + list(grid_variants(exp, base, *grid))
-    if exp == 'route' and set(names) != {'picol', 'predictor_only'}:  # (no grid for route)
-        print('error: route needs both variants', file=sys.stderr)
+    if exp == 'route' and not {'picol', 'predictor_only'} <= set(names):  # (no grid for route)
+        print('error: route needs the variants picol and predictor_only', file=sys.stderr)
         return 2
     out = (a.out or Path('runs') / f'exp-{exp}').resolve()
     out.mkdir(parents=True, exist_ok=True)

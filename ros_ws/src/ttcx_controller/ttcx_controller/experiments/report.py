@@ -28,6 +28,12 @@ def fmt(m: float, s: float, scale: float = 1.0, digits: int = 1) -> str:
     return f'{m * scale:.{digits}f} ± {s * scale:.{digits}f}'
 
 
+def pct(m: float, s: float, digits: int = 1) -> str:
+    """A share as 'm ± s %' ('n/a' when there is none)."""
+    text = fmt(m, s, 100, digits)
+    return text if text == 'n/a' else f'{text} %'
+
+
 def _write_csv(path: Path, header: List[str], rows: List[List]):
     with open(path, 'w', newline='') as f:
         w = csv.writer(f)
@@ -263,25 +269,43 @@ def _plot_link(traces: Dict[str, Dict], base: EpisodeSpec, out: Path):
 
 def report_route(net, results, out: Path, base: EpisodeSpec, departures) -> str:
     per = {s: route_metrics(net, tr, base, departures) for s, tr in results.items()}
-    names = ['predictor_only', 'picol', 'truth']
+    have = set(next(iter(results.values())))
+    names = [n for n in ('predictor_only', 'picol', 'picol_0') if n in have] + ['truth']
     clos = base.incidents[0] if base.incidents else None
     lines = [f'# Route level: {base.origin} -> {base.destination}, trips leaving every minute '
              f'{departures[0]:.0f}-{departures[-1]:.0f} ({len(results)} seeds)'
              + (f'; full closure of {clos.link_id} at minute {clos.start_s / 60:.0f}'
                 if clos else ''), '',
-             '| method | correct route at nodes after the closure | ETA error vs true-time '
+             '| method | correct route at nodes after the closure | the same, on states that '
+             'showed the closure | steps until a camera saw the closure | ETA error vs true-time '
              'plan | ETA error vs the realised trip | trips that arrived in the window | their '
              'trip time s | re-plan lag, steps after the closure is seen |',
-             '|---|---|---|---|---|---|---|']
+             '|---|---|---|---|---|---|---|---|---|']
     for n in names:
         lag = [per[s][n].get('replan_lag') for s in per]
         lag_txt = ('not on the route before the closure' if all(x is None for x in lag)
                    else fmt(*ms([x for x in lag if x is not None]), 1, 1))
+        seen = [per[s][n].get('visible_lag') for s in per]
+        seen_txt = ('never' if all(x is None for x in seen) else
+                    f'{fmt(*ms([x for x in seen if x is not None]), 1, 1)} (max '
+                    f'{max(x for x in seen if x is not None)}'
+                    + (f'; never in {sum(x is None for x in seen)} seeds' if None in seen
+                       else '') + ')')
         lines.append(f'| {n} | {fmt(*ms([per[s][n]["correct_after"] for s in per]), 100)} % | '
+                     f'{pct(*ms([per[s][n]["correct_after_visible"] for s in per]))} | '
+                     f'{seen_txt} | '
                      f'{fmt(*ms([per[s][n]["eta_err"] for s in per]), 100, 2)} % | '
                      f'{fmt(*ms([per[s][n]["eta_err_realised"] for s in per]), 100, 2)} % | '
                      f'{fmt(*ms([per[s][n]["arrived"] for s in per]), 100)} % | '
                      f'{fmt(*ms([per[s][n]["travel_s"] for s in per]), 1, 1)} | {lag_txt} |')
+    if clos is not None:
+        wrong = {n: (sum(per[s][n]['wrong_before_visible'] for s in per),
+                     sum(per[s][n]['wrong_after_visible'] for s in per)) for n in names}
+        lines += ['', 'Legs after the closure with another route than the plan on the true '
+                  'travel times, planned before / after the state showed the closure: '
+                  + ', '.join(f'{n} {b} / {a}' for n, (b, a) in wrong.items())
+                  + ' (before it, the closed link looks open: no planner on that state can '
+                  'avoid it).']
     seed0 = next(iter(per))
     lines += ['', f'## Re-planning at each node (seed {seed0})', '']
     csv_rows = []

@@ -22,15 +22,21 @@ def trips_for(net, trace: Dict, estimate: np.ndarray, origin: str, destination: 
 
 
 def route_metrics(net, traces: Dict[str, Dict], base: EpisodeSpec, departures) -> Dict:
+    """Per variant of ``traces`` (picol and predictor_only at least) and for the plan on the
+    true travel times ('truth'): the trips and their metrics."""
     planner = RoutePlanner(net)
     truth_tr = traces['picol']
-    sources = {'predictor_only': traces['predictor_only']['fused_tt'],
-               'picol': traces['picol']['fused_tt'], 'truth': truth_tr['truth_tt']}
+    sources = {n: tr['fused_tt'] for n, tr in traces.items()}
+    sources['truth'] = truth_tr['truth_tt']
     ends = float(truth_tr['start_s']) + (truth_tr['steps'] + 1) * float(truth_tr['step_s'])
+    # the step from which each method's state shows the closure (truth: the closure's own)
+    seen_by = dict(traces, truth=None)
     out = {}
     closure = base.incidents[0] if base.incidents else None
     for name, est in sources.items():
         trips = trips_for(net, truth_tr, est, base.origin, base.destination, departures)
+        visible = None if closure is None else visible_step(net, seen_by[name] or truth_tr,
+                                                            closure, seen_by[name] is None)
         legs, realised = [], []
         for trip in trips:
             for row in trip.table():  # the ETA against the time the vehicle then took
@@ -41,13 +47,25 @@ def route_metrics(net, traces: Dict[str, Dict], base: EpisodeSpec, departures) -
                 j = min(leg.step, len(ends) - 1)
                 ideal = planner.plan(leg.node, base.destination, truth_tr['truth_tt'][j])
                 legs.append({'after': closure is not None and leg.at_s >= closure.start_s,
+                             'visible': visible is not None and leg.step >= visible,
                              'correct': leg.route.node_ids == ideal.node_ids,
                              'eta_err': abs(leg.route.eta_s - ideal.eta_s) / ideal.eta_s
                              if ideal.reachable and ideal.eta_s > 0 else math.nan})
         after = [x for x in legs if x['after']]
+        seen = [x for x in after if x['visible']]
         out[name] = {'trips': trips,
                      'correct_after': float(np.mean([x['correct'] for x in after]))
                      if after else math.nan,
+                     # legs planned on a state that already showed the closure, and the steps
+                     # from the closure to that state (the legs before it are the ones a
+                     # planner cannot get right: the closed link looks open)
+                     'correct_after_visible': float(np.mean([x['correct'] for x in seen]))
+                     if seen else math.nan,
+                     'wrong_before_visible': sum(1 for x in after
+                                                 if not x['correct'] and not x['visible']),
+                     'wrong_after_visible': sum(1 for x in seen if not x['correct']),
+                     'visible_lag': None if visible is None else
+                     visible - closure_step(truth_tr, closure),
                      'eta_err': float(np.nanmean([x['eta_err'] for x in legs])),
                      'eta_err_realised': float(np.mean(realised)) if realised else math.nan,
                      'arrived': float(np.mean([t.done for t in trips])),
@@ -59,23 +77,39 @@ def route_metrics(net, traces: Dict[str, Dict], base: EpisodeSpec, departures) -
     return out
 
 
+def closure_step(trace, closure) -> int:
+    """The first step whose state covers the closure's start."""
+    ends = float(trace['start_s']) + (trace['steps'] + 1) * float(trace['step_s'])
+    return int(np.searchsorted(ends, closure.start_s, side='right'))
+
+
+def visible_step(net, trace, closure, at_once: bool = False):
+    """The first step from the closure's start at which a camera observed the closed link in
+    ``trace`` (None: never); ``at_once``: the closure's own step (the truth sees it)."""
+    c = closure_step(trace, closure)
+    if c >= len(trace['steps']):
+        return None
+    if at_once:
+        return c
+    seen = np.nonzero(trace['observed'][c:, list(net.link_ids).index(closure.link_id)])[0]
+    return c + int(seen[0]) if len(seen) else None
+
+
 def replan_lag(net, trace, est, base, closure):
     """Steps from the closure becoming visible (first step a camera observes the closed link) to
     the first plan from the origin that avoids it; None when the plan before the closure did
     not use the link (nothing to re-plan) or it never became visible."""
     planner = RoutePlanner(net)
-    j = list(net.link_ids).index(closure.link_id)
     steps_end = float(trace['start_s']) + (trace['steps'] + 1) * float(trace['step_s'])
-    c = int(np.searchsorted(steps_end, closure.start_s, side='right'))
+    c = closure_step(trace, closure)
     if c == 0 or c >= len(steps_end):
         return None
     before = planner.plan(base.origin, base.destination, est[c - 1])
     if closure.link_id not in before.link_ids:
         return None
-    seen = np.nonzero(trace['observed'][c:, j])[0]
-    if not len(seen):
+    v = visible_step(net, trace, closure)
+    if v is None:
         return None
-    v = c + int(seen[0])
     for k in range(v, len(steps_end)):
         if closure.link_id not in planner.plan(base.origin, base.destination, est[k]).link_ids:
             return k - v

@@ -57,7 +57,10 @@ def network_variants(base: EpisodeSpec) -> Dict[str, EpisodeSpec]:
 
 def route_variants(base: EpisodeSpec) -> Dict[str, EpisodeSpec]:
     return {
-        'picol': replace(base, policy='picol', task='route', epsilon=0.3),
+        'picol': replace(base, policy='picol', task='route', epsilon=0.3),  # the paper's
+        # beyond the paper (issue 16): no exploration, so the cameras settle on the route's
+        # links and a closure on the route is seen in the step it starts (docs/results.md)
+        'picol_0': replace(base, policy='picol', task='route', epsilon=0.0),
         'predictor_only': replace(base, policy='round_robin', blind_after=base.warmup_steps),
     }
 
