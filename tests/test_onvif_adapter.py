@@ -5,6 +5,7 @@ over DDS through the set-tilt service, /ttcx/camera_states and /diagnostics; pas
 appear in the logs; a bad cameras file stops the node with exit code 2; graphs/onvif.yaml moves a
 camera from its controller."""
 
+import math
 import os
 import signal
 import sys
@@ -185,17 +186,23 @@ def test_the_adapter_drives_onvif_cameras_through_set_tilt(spawn, cameras):
         assert eps['3'].auth_failures >= 1 and eps['3'].goto == []
         assert graph.set_tilt('3', 1).result == SetTilt.Response.RESULT_CAMERA_DOWN
 
-        # slow move: not done at its 1 s timeout -> an error, DOWN; READY once it stops (2.5 s)
+        # slow move: not done at its 1 s timeout -> an error, DOWN; READY once it stops. The
+        # camera keeps moving until the test stops it, after the fault's diagnostic was heard
+        # (with a fixed 2.5-s move, a busy machine once published no diagnostic in the 1.5 s
+        # between the timeout and the end of the move)
         graph.wait_state('4', CameraState.STATE_READY, 10, orientation=0)  # start-up: late too
+        eps['4'].move_s = math.inf
         t0, n0 = time.monotonic(), len(graph.diags)
         assert graph.set_tilt('4', 1).accepted
         late = graph.wait_state('4', CameraState.STATE_DOWN, 10) - t0
         assert late >= 1.0, late  # not before its move timeout
         assert list(graph.state('4').covered_link_ids) == []
-        d = graph.wait_diagnostic('4', DiagnosticStatus.WARN, 10, since=n0)
+        d = graph.wait_diagnostic('4', DiagnosticStatus.WARN, 30, since=n0)
         assert 'not finished after 1.0 s' in d.message, d
-        assert graph.wait_state('4', CameraState.STATE_READY, 5, orientation=1) - t0 >= 2.5
-        out.wait_for('camera 4: move to orientation 1 finished late', timeout=2)
+        assert graph.state('4').state == CameraState.STATE_DOWN  # still moving: still down
+        eps['4'].moving_until = -math.inf  # the move ends now
+        graph.wait_state('4', CameraState.STATE_READY, 10, orientation=1)
+        out.wait_for('camera 4: move to orientation 1 finished late', timeout=5)
 
         # camera 1 goes silent: down within ~down_after_s, the others keep working
         graph.wait_state('5', CameraState.STATE_READY, 5, orientation=0)
