@@ -182,8 +182,13 @@ class OnvifAdapter(Node):
     def poll(self, cam: OnvifCamera):
         cam.poll(time.monotonic())
         snap = cam.snapshot(time.monotonic())
-        if self.published.get(snap.camera_id) != (snap.state, snap.orientation):
+        before = self.published.get(snap.camera_id)
+        if before != (snap.state, snap.orientation):
             self._publish(snap)
+            if before is not None and before[0] != snap.state:
+                # a fault shorter than the diagnostics period is reported too (what
+                # diagnostic_updater's force_update is for)
+                self.publish_diagnostics()
 
     def on_set_tilt(self, request, response):
         self.health.heard('set_tilt')
