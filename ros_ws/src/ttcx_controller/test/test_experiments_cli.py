@@ -28,3 +28,31 @@ def test_a_bad_grid_is_refused_with_the_key_and_exit_2(text, cause, capsys, tmp_
     assert main(['network', '--grid', text, '--out', str(tmp_path / 'x')]) == 2
     assert cause in capsys.readouterr().err
     assert not (tmp_path / 'x').exists()  # refused before anything was written
+
+
+def test_an_unknown_scenario_is_refused_with_exit_2(capsys, tmp_path):
+    assert main(['route', '--scenario', 'atlantis', '--out', str(tmp_path / 'x')]) == 2
+    assert "--scenario: scenario 'atlantis'" in capsys.readouterr().err
+    assert not (tmp_path / 'x').exists()
+
+
+def test_the_paper_route_twin_sends_12_to_8_through_3_1_until_it_closes():
+    """flatbush_paper_route (issue 16): at free flow the fastest 12 -> 8 route goes through 3-1
+    and, with 3-1 closed, over 4-2-1, as in the paper; in flatbush it avoids 3-1. Same topology
+    and cameras, so the same trained model serves both."""
+    import math
+    import numpy as np
+    from ttcx_controller.routing import RoutePlanner
+    from ttcx_core.network import load_network
+    plans = {}
+    for name in ('flatbush', 'flatbush_paper_route'):
+        net = load_network(name)
+        tt = np.array([lk.length_m / lk.speed_limit for lk in net.links])
+        closed = tt.copy()
+        closed[net.link_index()['3-1']] = math.inf
+        planner = RoutePlanner(net)
+        plans[name] = (planner.plan('12', '8', tt).text(), planner.plan('12', '8', closed).text(),
+                       net.fingerprint())
+    assert plans['flatbush'][0] == '12-6-4-2-1-8'
+    assert plans['flatbush_paper_route'][:2] == ('12-6-4-3-1-8', '12-6-4-2-1-8')
+    assert plans['flatbush'][2] == plans['flatbush_paper_route'][2]

@@ -130,3 +130,36 @@ def test_the_route_report_tells_the_legs_planned_before_the_closure_was_seen(tmp
     assert '| predictor_only | ' in text and '| n/a | never |' in text
     assert f"picol {m['picol']['wrong_before_visible']} / 0" in text
     assert (tmp_path / 'route.png').is_file()
+
+
+def test_a_leg_with_no_route_on_the_true_state_is_not_counted_as_wrong():
+    """flatbush_paper_route, 3-1 closed at minute 5: a vehicle sent down 4-3 on the state of
+    minute 4 reaches node 3, whose only way out is 3-1, once minute 5's state is known. The truth
+    has no route from there (it waits); picol's state shows the closed link as a long finite
+    travel time, as a camera's fused state does, so it still names 3-1-8. Neither is a route to
+    get right: such legs are counted apart, not as wrong."""
+    net = load_network('flatbush_paper_route')
+    links = list(net.link_ids)
+    j = links.index('3-1')
+    n, closed = 14, 5
+    free = np.array([lk.length_m / lk.speed_limit for lk in net.links])
+    truth_tt = np.tile(free, (n, 1))
+    truth_tt[closed:, j] = np.inf
+    fused_tt = truth_tt.copy()
+    fused_tt[closed:, j] = net.links[j].length_m / 0.5  # a stopped queue, not infinite
+    observed = np.zeros((n, len(links)), dtype=bool)
+    observed[:, j] = True
+
+    def trace(tt):
+        return {'steps': np.arange(n), 'start_s': np.float64(0.0), 'step_s': np.float64(60.0),
+                'link_ids': np.array(links), 'truth_tt': truth_tt, 'fused_tt': tt,
+                'observed': observed}
+
+    traces = {'picol': trace(fused_tt), 'predictor_only': trace(fused_tt)}
+    base = EpisodeSpec(scenario='flatbush_paper_route', end_min=n,
+                       incidents=incidents_arg(['3-1@5+60']), origin='12', destination='8')
+    m = route_metrics(net, traces, base, [5.2])
+    trip = m['truth']['trips'][0]
+    assert [leg.node for leg in trip.legs][:4] == ['12', '6', '4', '3'], trip.table()
+    assert m['truth']['no_route_legs'] >= 1 and m['picol']['no_route_legs'] >= 1
+    assert m['picol']['wrong_after_visible'] == 0 and m['picol']['correct_after'] == 1.0

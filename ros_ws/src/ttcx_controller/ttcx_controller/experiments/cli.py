@@ -4,7 +4,7 @@ import argparse
 from pathlib import Path
 import sys
 
-from ttcx_core.network import load_network
+from ttcx_core.network import load_network, NetworkError
 
 from . import __doc__ as DOC
 from ..episode import EpisodeSpec, incidents_arg
@@ -35,6 +35,9 @@ def parse_args(argv=None):
     ap.add_argument('--begin-min', dest='begin_min', type=float, default=None)
     ap.add_argument('--end-min', dest='end_min', type=float, default=None)
     ap.add_argument('--warmup-steps', dest='warmup_steps', type=int, default=60)
+    ap.add_argument('--scenario', default='flatbush',
+                    help='the twin: a shipped scenario (flatbush; flatbush_paper_route: the '
+                         "paper's route case, 12 -> 8 through 3-1) or a network YAML path")
     ap.add_argument('--model', default='flatbush_stgp',
                     help='predictor model ("" = persistence)')
     ap.add_argument('--forecast-every', dest='forecast_every', type=int, default=5)
@@ -62,7 +65,7 @@ def main(argv=None) -> int:
     begin = a.begin_min if a.begin_min is not None else 0.0
     end = a.end_min if a.end_min is not None else \
         (a.trip_start + a.trips + 20.0 if exp == 'route' else 1440.0)
-    base = EpisodeSpec(begin_min=begin, end_min=end, model=a.model,
+    base = EpisodeSpec(scenario=a.scenario, begin_min=begin, end_min=end, model=a.model,
                        forecast_every=a.forecast_every, warmup_steps=a.warmup_steps,
                        incidents=incidents, origin=a.origin if exp == 'route' else '',
                        destination=a.destination if exp == 'route' else '')
@@ -84,10 +87,14 @@ def main(argv=None) -> int:
     if exp == 'route' and not {'picol', 'predictor_only'} <= set(names):  # (no grid for route)
         print('error: route needs the variants picol and predictor_only', file=sys.stderr)
         return 2
+    try:
+        net = load_network(base.scenario)
+    except NetworkError as e:
+        print(f'error: --scenario: {e}', file=sys.stderr)
+        return 2
     out = (a.out or Path('runs') / f'exp-{exp}').resolve()
     out.mkdir(parents=True, exist_ok=True)
     seeds = list(range(a.first_seed, a.first_seed + a.seeds))
-    net = load_network(base.scenario)
     results = run_all(exp, base, seeds, names, out, a.graph, a.workers, a.reuse, grid)
     if exp == 'network':
         text = report_network(net, results, out, base)

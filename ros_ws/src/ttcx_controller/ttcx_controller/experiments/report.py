@@ -306,6 +306,12 @@ def report_route(net, results, out: Path, base: EpisodeSpec, departures) -> str:
                   + ', '.join(f'{n} {b} / {a}' for n, (b, a) in wrong.items())
                   + ' (before it, the closed link looks open: no planner on that state can '
                   'avoid it).']
+        stuck = sum(per[s]['truth']['no_route_legs'] for s in per)
+        if stuck:
+            lines += ['', f'Legs at a node with no route to {base.destination} on the true '
+                      f'state (the vehicle waits for the closed link; not counted above): '
+                      + ', '.join(f'{n} {sum(per[s][n]["no_route_legs"] for s in per)}'
+                                  for n in names) + '.']
     seed0 = next(iter(per))
     lines += ['', f'## Re-planning at each node (seed {seed0})', '']
     csv_rows = []

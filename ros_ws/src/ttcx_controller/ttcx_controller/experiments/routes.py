@@ -46,7 +46,11 @@ def route_metrics(net, traces: Dict[str, Dict], base: EpisodeSpec, departures) -
             for leg in trip.legs:
                 j = min(leg.step, len(ends) - 1)
                 ideal = planner.plan(leg.node, base.destination, truth_tr['truth_tt'][j])
-                legs.append({'after': closure is not None and leg.at_s >= closure.start_s,
+                # no route on the true state (a vehicle at node 3 when 3-1 closes: its only way
+                # out is shut): the vehicle waits, and there is no route to get right
+                legs.append({'after': closure is not None and leg.at_s >= closure.start_s
+                             and ideal.reachable,
+                             'no_route': not ideal.reachable,
                              'visible': visible is not None and leg.step >= visible,
                              'correct': leg.route.node_ids == ideal.node_ids,
                              'eta_err': abs(leg.route.eta_s - ideal.eta_s) / ideal.eta_s
@@ -64,6 +68,7 @@ def route_metrics(net, traces: Dict[str, Dict], base: EpisodeSpec, departures) -
                      'wrong_before_visible': sum(1 for x in after
                                                  if not x['correct'] and not x['visible']),
                      'wrong_after_visible': sum(1 for x in seen if not x['correct']),
+                     'no_route_legs': sum(1 for x in legs if x['no_route']),
                      'visible_lag': None if visible is None else
                      visible - closure_step(truth_tr, closure),
                      'eta_err': float(np.nanmean([x['eta_err'] for x in legs])),
