@@ -88,17 +88,23 @@ def test_the_link_report_gives_both_averagings(tmp_path):
     assert (tmp_path / 'coverage_node1.png').is_file()
 
 
+def _closed_at(step: int, scenario: str, link: str, steps: int = 14):
+    """Free-flow travel times of ``scenario`` for ``steps`` minutes, ``link`` closed (inf) from
+    ``step``: (net, link ids, the link's index, free-flow times, [steps, links] times)."""
+    net = load_network(scenario)
+    links = list(net.link_ids)
+    free = np.array([lk.length_m / lk.speed_limit for lk in net.links])
+    truth_tt = np.tile(free, (steps, 1))
+    truth_tt[step:, links.index(link)] = np.inf
+    return net, links, links.index(link), free, truth_tt
+
+
 def test_the_route_report_tells_the_legs_planned_before_the_closure_was_seen(tmp_path):
     """2-1 (on the fastest 12 -> 8 route) closes at minute 5; picol's state shows it from step
     7 (a camera looks at it then), picol_0's at once, predictor-only's never. Legs planned on
     steps 5 and 6 go through the closed link: wrong, but no planner on that state could know."""
-    net = load_network('flatbush')
-    links = list(net.link_ids)
-    j = links.index('2-1')
-    n, closed = 14, 5
-    free = np.array([lk.length_m / lk.speed_limit for lk in net.links])
-    truth_tt = np.tile(free, (n, 1))
-    truth_tt[closed:, j] = np.inf
+    net, links, j, free, truth_tt = _closed_at(5, 'flatbush', '2-1')
+    n, closed = len(truth_tt), 5
 
     def trace(seen_from):
         fused_tt = truth_tt.copy()
@@ -138,13 +144,8 @@ def test_a_leg_with_no_route_on_the_true_state_is_not_counted_as_wrong():
     has no route from there (it waits); picol's state shows the closed link as a long finite
     travel time, as a camera's fused state does, so it still names 3-1-8. Neither is a route to
     get right: such legs are counted apart, not as wrong."""
-    net = load_network('flatbush_paper_route')
-    links = list(net.link_ids)
-    j = links.index('3-1')
-    n, closed = 14, 5
-    free = np.array([lk.length_m / lk.speed_limit for lk in net.links])
-    truth_tt = np.tile(free, (n, 1))
-    truth_tt[closed:, j] = np.inf
+    net, links, j, free, truth_tt = _closed_at(5, 'flatbush_paper_route', '3-1')
+    n, closed = len(truth_tt), 5
     fused_tt = truth_tt.copy()
     fused_tt[closed:, j] = net.links[j].length_m / 0.5  # a stopped queue, not infinite
     observed = np.zeros((n, len(links)), dtype=bool)
