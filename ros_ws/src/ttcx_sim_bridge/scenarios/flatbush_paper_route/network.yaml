@@ -1,7 +1,7 @@
 # The Flatbush twin with the paper's route case (issue 16): node 3 moved nearer the corridor
 # (150, 300) and its links 4-3 and 3-1 given 3 lanes and a 40 mph (17.88 m/s) limit, so that the
-# fastest 12 -> 8 trip goes 12-6-4-3-1-8, as in the paper, and is re-planned over 4-2-1 when 3-1
-# closes. Topology, ids and cameras are flatbush's (the same model fingerprint). Schematic and
+# fastest 12 -> 8 trip goes 12-6-4-3-1-8, as in the paper, and 12-6-4-2-1-8 once 3-1 is seen
+# closed. Topology, ids and cameras are flatbush's (the same model fingerprint). Schematic and
 # NOT calibrated, like flatbush (see that folder's README.md); only the route experiment uses it.
 name: flatbush_paper_route
 step_s: 60.0            # control step [s]: one simulated minute
