@@ -16,7 +16,7 @@ from ..routing import drive, RoutePlanner
 def trips_for(net, trace: Dict, estimate: np.ndarray, origin: str, destination: str,
               departures_min: Sequence[float]):
     planner = RoutePlanner(net)
-    ends = float(trace['start_s']) + (trace['steps'] + 1) * float(trace['step_s'])
+    ends = step_ends(trace)
     return [drive(planner, origin, destination, 60.0 * d, float(trace['step_s']), ends,
                   estimate, trace['truth_tt']) for d in departures_min]
 
@@ -28,15 +28,14 @@ def route_metrics(net, traces: Dict[str, Dict], base: EpisodeSpec, departures) -
     truth_tr = traces['picol']
     sources = {n: tr['fused_tt'] for n, tr in traces.items()}
     sources['truth'] = truth_tr['truth_tt']
-    ends = float(truth_tr['start_s']) + (truth_tr['steps'] + 1) * float(truth_tr['step_s'])
-    # the step from which each method's state shows the closure (truth: the closure's own)
-    seen_by = dict(traces, truth=None)
+    ends = step_ends(truth_tr)
     out = {}
     closure = base.incidents[0] if base.incidents else None
     for name, est in sources.items():
         trips = trips_for(net, truth_tr, est, base.origin, base.destination, departures)
-        visible = None if closure is None else visible_step(net, seen_by[name] or truth_tr,
-                                                            closure, seen_by[name] is None)
+        # the step from which the method's state shows the closure (truth: the closure's own)
+        visible = None if closure is None else visible_step(
+            net, truth_tr if name == 'truth' else traces[name], closure, at_once=name == 'truth')
         legs, realised = [], []
         for trip in trips:
             for row in trip.table():  # the ETA against the time the vehicle then took
@@ -82,10 +81,14 @@ def route_metrics(net, traces: Dict[str, Dict], base: EpisodeSpec, departures) -
     return out
 
 
+def step_ends(trace) -> np.ndarray:
+    """Simulation time [s] at which each step's state is known (its end)."""
+    return float(trace['start_s']) + (trace['steps'] + 1) * float(trace['step_s'])
+
+
 def closure_step(trace, closure) -> int:
     """The first step whose state covers the closure's start."""
-    ends = float(trace['start_s']) + (trace['steps'] + 1) * float(trace['step_s'])
-    return int(np.searchsorted(ends, closure.start_s, side='right'))
+    return int(np.searchsorted(step_ends(trace), closure.start_s, side='right'))
 
 
 def visible_step(net, trace, closure, at_once: bool = False):
@@ -105,7 +108,7 @@ def replan_lag(net, trace, est, base, closure):
     the first plan from the origin that avoids it; None when the plan before the closure did
     not use the link (nothing to re-plan) or it never became visible."""
     planner = RoutePlanner(net)
-    steps_end = float(trace['start_s']) + (trace['steps'] + 1) * float(trace['step_s'])
+    steps_end = step_ends(trace)
     c = closure_step(trace, closure)
     if c == 0 or c >= len(steps_end):
         return None
