@@ -8,7 +8,9 @@ latency. Segments per step t (medians and p99 over the steps):
 - ``controllers``: fused state heard -> the last camera's action for step t + 1 heard (PiCOL,
   policy file write, publish: 2 hops; the spread is the slowest controller);
 - ``tilt service``: the bridge's latency minus the two above (the set-tilt calls' hop and the
-  bridge's own wake-up; approximate: the probe's hops are not the bridge's).
+  bridge's own wake-up; approximate: the probe's hops are not the bridge's);
+- ``obs_to_last_action``: the probe's last observation -> last action of step t + 1, apart for
+  the steps after which the predictor forecasts (``forecast``: (t + 1) % 5 == 0) and the others.
 
     ./ttcx run python scripts/bench_latency.py [--minutes 120] [--label base] [-- LAUNCH OPTIONS]
 
@@ -82,15 +84,21 @@ class Probe:
         self.node.destroy_node()
         self.rclpy.try_shutdown()
 
-    def segments(self, cameras: int):
-        pred, ctrl = [], []
+    def segments(self, cameras: int, every: int = 5):
+        """-> (predictor, controllers, observation -> last action by kind of step): the
+        kinds are ``forecast`` (step t closes a predictor block, (t + 1) % every == 0: the
+        predictor's K-step forecast follows its fused state) and ``other``."""
+        pred, ctrl, total = [], [], {'forecast': [], 'other': []}
         for t in sorted(self.fused):
             acts = self.actions.get(t + 1, {})
             if t in self.obs:
                 pred.append(1e3 * (self.fused[t] - self.obs[t]))
             if len(acts) >= cameras:
                 ctrl.append(1e3 * (max(acts.values()) - self.fused[t]))
-        return pred, ctrl
+                if t in self.obs:
+                    kind = 'forecast' if (t + 1) % every == 0 else 'other'
+                    total[kind].append(1e3 * (max(acts.values()) - self.obs[t]))
+        return pred, ctrl, total
 
 
 def main(argv=None) -> int:
@@ -120,12 +128,13 @@ def main(argv=None) -> int:
     if r.returncode != 0 or not m:
         print(r.stdout[-4000:], file=sys.stderr)
         return 1
-    pred, ctrl = probe.segments(a.cameras)
+    pred, ctrl, total = probe.segments(a.cameras)
     out = {'label': a.label, 'options': extra, 'steps': int(m.group(1)),
            'bridge_wall_s': float(m.group(2)), 'launch_wall_s': round(wall, 1),
            'obs_to_all_tilts_ms': {'p50': float(m.group(3)), 'p95': float(m.group(4)),
                                    'p99': float(m.group(5))},
            'predictor_ms': pct(pred), 'controllers_ms': pct(ctrl),
+           'obs_to_last_action_ms': {k: pct(v) for k, v in total.items()},
            'load_avg_1min_at_end': round(os.getloadavg()[0], 2)}
     out['tilt_service_ms_p50'] = round(out['obs_to_all_tilts_ms']['p50']
                                        - (out['predictor_ms']['p50'] or 0)

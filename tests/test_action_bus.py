@@ -17,6 +17,40 @@ class Executor:
         return list(self.nodes)
 
 
+class WakeTimer:
+    """A one-shot wake-up: made cancelled, ``reset`` arms it, ``fire`` runs it if armed."""
+
+    def __init__(self, callback):
+        self.callback, self.canceled, self.resets = callback, False, 0
+
+    def cancel(self):
+        self.canceled = True
+
+    def is_canceled(self):
+        return self.canceled
+
+    def reset(self):
+        self.canceled = False
+        self.resets += 1
+
+    def fire(self):
+        if not self.canceled:
+            self.callback()
+
+
+class Destroyed:
+    def __getattr__(self, name):
+        raise RuntimeError('cannot use Destroyable because destruction was requested')
+
+
+class Publisher:
+    def __init__(self, sent):
+        self.sent = sent
+
+    def publish(self, msg):
+        self.sent.append(msg)
+
+
 class Member:
     def __init__(self, executor, fingerprint='net-a'):
         self.executor = executor
@@ -29,6 +63,10 @@ class Member:
 
     def create_subscription(self, *args):
         self.subscriptions += 1
+
+    def create_timer(self, period, callback, clock=None):
+        self.timer = WakeTimer(callback)
+        return self.timer
 
     def on_action(self, msg, why):
         self.heard.append((msg.step, why))
@@ -136,3 +174,22 @@ def test_a_cancelled_timer_reset_later_fires_under_the_events_executor():
         timer.cancel()
     finally:
         rclpy.shutdown(context=context)
+
+
+def test_the_bus_publishes_its_members_actions_after_the_waiting_callbacks_in_order():
+    ex = Executor()
+    first, second = Member(ex), Member(ex)
+    bus = ActionBus.join(first)
+    assert ActionBus.join(second) is bus
+    sent = []
+    bus.post(Publisher(sent), 'action of camera 1')
+    bus.post(Publisher(sent), 'action of camera 2')
+    assert sent == [] and first.timer.resets == 1  # one wake-up for both, nothing sent yet
+    first.timer.fire()
+    assert sent == ['action of camera 1', 'action of camera 2'] and first.timer.canceled
+    first.timer.fire()  # cancelled: fires no more
+    bus.post(Publisher(sent), 'action of camera 2, step 2')
+    bus.wake = Destroyed()  # at the stop the owner's wake-up may be destroyed already
+    bus.publish_posted()  # destroy_node: what is left goes out, nothing twice
+    bus.publish_posted()
+    assert sent == ['action of camera 1', 'action of camera 2', 'action of camera 2, step 2']

@@ -192,7 +192,7 @@ class Controller(Node):
         # created only now: the bridge counts these publishers to know the controllers are ready
         self.pub = self.create_publisher(CameraAction, ros_io.TOPIC_CAMERA_ACTIONS,
                                          ros_io.QOS_STEP)
-        ActionBus.join(self)
+        self.bus = ActionBus.join(self)
         if resend is not None:  # the bridge refuses it as stale if it had it already
             self.send(*resend)
         if g('trigger') == 'timer':
@@ -354,10 +354,10 @@ class Controller(Node):
         msg.header.stamp = self.get_clock().now().to_msg()
         self.sent[step] = k
         self.sent = {s: o for s, o in self.sent.items() if s > step - 10}
-        self.pub.publish(msg)
         self.queued = SetTilt.Request(camera_id=self.camera_id, orientation=k, step=step,
                                       probabilities=msg.probabilities)
-        self.flush()
+        self.flush()  # the command first: the camera waits for it, the action's readers do not
+        self.bus.post(self.pub, msg)
 
     def flush(self):
         """Send the latest command once the set-tilt service is discovered (a newer decision
@@ -378,6 +378,12 @@ class Controller(Node):
         elif not pending and not self.flush_timer.is_canceled():
             self.flush_timer.cancel()
 
+    def destroy_node(self):
+        bus = getattr(self, 'bus', None)
+        if bus is not None:
+            bus.publish_posted()  # nothing decided is lost at the stop
+        super().destroy_node()
+
     def on_tilt_done(self, future):
         res = future.result()
         if res is not None and not res.accepted:
@@ -389,13 +395,41 @@ class ActionBus:
     """The controllers of one process (a node group) share one /ttcx/camera_actions
     subscription: each action is taken from DDS and checked once and handed to every member,
     instead of N subscriptions each taking all N cameras' actions (N² deliveries a step, each a
-    pass of the executor). A controller alone in its process has a bus of its own."""
+    pass of the executor). A controller alone in its process has a bus of its own.
+
+    The bus also publishes its members' actions (:meth:`post`), after the callbacks already
+    waiting in the executor: when a fused state arrives, every member decides and sends its
+    set-tilt command first, and the actions (one DDS write to every reader in the graph, the
+    costliest part of a decision, and the readers' wake-ups) follow, off the decision path.
+    Nothing waits for an action sooner: a peer needs it for the next step."""
 
     def __init__(self, owner: Node):
         self.owner = owner
         self.members = []
+        self.posted = []  # (publisher, CameraAction) not yet published
         owner.create_subscription(CameraAction, ros_io.TOPIC_CAMERA_ACTIONS, self.on_action,
                                   ros_io.QOS_STEP)
+        # a one-shot wake-up (the EventsExecutor has no guard conditions): its event queues
+        # behind those already waiting, such as the other members' copies of the fused state
+        self.wake = owner.create_timer(1e-6, self._on_wake, clock=ros_io.wall_clock())
+        self.wake.cancel()
+
+    def post(self, publisher, msg: CameraAction):
+        """Publish ``msg`` once the callbacks already waiting have run."""
+        self.posted.append((publisher, msg))
+        if self.wake.is_canceled():
+            self.wake.reset()
+
+    def _on_wake(self):
+        self.wake.cancel()
+        self.publish_posted()
+
+    def publish_posted(self):
+        """Publish what was posted (also at the stop: the first member destroyed, while every
+        member's publisher is still there; the wake-up may be gone already)."""
+        posted, self.posted = self.posted, []
+        for publisher, msg in posted:
+            publisher.publish(msg)
 
     @classmethod
     def join(cls, node: 'Controller') -> 'ActionBus':

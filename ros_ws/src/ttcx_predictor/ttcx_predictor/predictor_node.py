@@ -2,6 +2,11 @@
 (s^f = s^c + s_hat * (1 - a)) and publishes the fused LinkState; when a block of
 ``forecast_every`` steps closes it publishes a K-step LinkForecast.
 
+The forecast is made after the block's last fused state is out, once every camera that acted in
+that step has sent its action for the next (the decisions are made: the controllers send their
+set-tilt commands before their actions), or when the next step's first observation arrives,
+whichever comes first: off the decision path, and always before the next fusion, which needs it.
+
 The forecaster is STGP (``model_path``) or persistence. The node only converts messages; one
 step is ``ttcx_predictor.core.PredictorCore`` (the in-process experiments run the same core), the
 minute of day it is given is the observations' stamp (deterministic in lockstep).
@@ -62,6 +67,8 @@ class Predictor(Node):
         self.pending = {}
         self.step = 0
         self.actions = {}  # step -> {camera: covered links} from /ttcx/camera_actions
+        self.acting = set()  # cameras that acted in the step fused last
+        self.forecast_due = None  # (step, stamp, history steps, warm-up): a forecast to make
         self.unconfirmed = 0  # links a camera was commanded to cover but no observation showed
         self.health = NodeHealth(self, extra=lambda: {
             'step': self.step, 'network': 'loaded' if self.net is not None else 'waiting',
@@ -122,6 +129,7 @@ class Predictor(Node):
             self.health.reject(f'observation: {cause}', f' from camera {msg.camera_id!r}')
             return
         self.stamps[msg.step] = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        self.forecast_now()  # a new step's observation: the fusion will need it
         if self.trigger == 'timer':
             self.pending[obs.camera_id] = obs
             return
@@ -142,6 +150,9 @@ class Predictor(Node):
         if msg.step + 1 < self.step:
             return  # for a step already fused: nothing left to count
         self.actions.setdefault(msg.step, {})[msg.camera_id] = set(msg.covered_link_ids)
+        if self.forecast_due is not None and self.acting and \
+                self.acting <= self.actions.get(self.forecast_due[0] + 1, {}).keys():
+            self.forecast_now()  # every camera has decided the next step
 
     def on_expire(self):
         for step, heard in self.assembler.expire(time.monotonic()):
@@ -152,9 +163,12 @@ class Predictor(Node):
         self.on_step(self.step, heard)
 
     def on_step(self, step, heard):
+        self.forecast_now()
         self.step = step
         n = len(self.net.links)
-        commanded = set().union(*self.actions.pop(step, {}).values())
+        acted = self.actions.pop(step, {})
+        self.acting = set(acted)
+        commanded = set().union(*acted.values())
         self.actions = {k: v for k, v in self.actions.items() if k > step}
         end_s = self.stamps.pop(step, None)
         if end_s is None:  # nothing heard for this step: the clock
@@ -170,17 +184,9 @@ class Predictor(Node):
                           volumes=out.volumes.tolist(), speeds=out.speeds.tolist(),
                           travel_times=out.travel_times.tolist(), statuses=out.status.tolist())
         state.header.stamp = stamp
-        self.pub_state.publish(state)  # the controllers decide while the forecast runs
-        out.forecast = self.core.run_forecast()
-        if out.forecast is not None:
-            step_min = getattr(self.model, 'step_min', self.net.step_s * self.every / 60.0)
-            msg = LinkForecast(step=step, forecast_step_s=float(60.0 * step_min),
-                               horizon=self.horizon, history_steps=out.history_steps,
-                               warmup=out.warmup, model=self.model.name,
-                               link_ids=list(self.net.link_ids),
-                               volumes=out.forecast.ravel().tolist())
-            msg.header.stamp = stamp
-            self.pub_fc.publish(msg)
+        self.pub_state.publish(state)
+        if self.core.due:  # made once the controllers have decided (see the module's text)
+            self.forecast_due = (step, stamp, out.history_steps, out.warmup)
         if step % 60 == 0:
             counts = np.bincount(out.status, minlength=4)
             self.get_logger().info(
@@ -194,6 +200,26 @@ class Predictor(Node):
                 + (f'; rejected so far: {dict(self.validator.rejected)}'
                    if self.validator.rejected else ''))
         self.step = step + 1
+
+
+    def forecast_now(self):
+        """Make and publish the forecast due (if one is)."""
+        if self.forecast_due is None:
+            return
+        (step, stamp, history_steps, warmup), self.forecast_due = self.forecast_due, None
+        forecast = self.core.run_forecast()
+        step_min = getattr(self.model, 'step_min', self.net.step_s * self.every / 60.0)
+        msg = LinkForecast(step=step, forecast_step_s=float(60.0 * step_min),
+                           horizon=self.horizon, history_steps=history_steps, warmup=warmup,
+                           model=self.model.name, link_ids=list(self.net.link_ids),
+                           volumes=forecast.ravel().tolist())
+        msg.header.stamp = stamp
+        self.pub_fc.publish(msg)
+
+    def destroy_node(self):
+        if getattr(self, 'forecast_due', None) is not None:
+            self.forecast_now()  # the last block's forecast is not lost at the stop
+        super().destroy_node()
 
 
 def main(args=None):
