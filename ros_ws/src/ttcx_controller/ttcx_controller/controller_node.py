@@ -192,18 +192,16 @@ class Controller(Node):
         # created only now: the bridge counts these publishers to know the controllers are ready
         self.pub = self.create_publisher(CameraAction, ros_io.TOPIC_CAMERA_ACTIONS,
                                          ros_io.QOS_STEP)
-        self.bus = ActionBus.join(self)
+        self.bus = ControllerBus.join(self)
         if resend is not None:  # the bridge refuses it as stale if it had it already
             self.send(*resend)
         if g('trigger') == 'timer':
             period = g('step_s') or self.net.step_s
             self.create_timer(period, self.on_timer)
-            self.create_subscription(LinkState, ros_io.TOPIC_FUSED_STATE, self.on_fused_timer,
-                                     ros_io.QOS_STEP)
+            self.bus.follow_fused(self, self.on_fused_timer)
             how = f'every {period} s'
         else:
-            self.create_subscription(LinkState, ros_io.TOPIC_FUSED_STATE, self.on_fused,
-                                     ros_io.QOS_STEP)
+            self.bus.follow_fused(self, self.on_fused)
             how = f'on {ros_io.TOPIC_FUSED_STATE}'
         extra = (f', task {self.task}, gamma {self.config.gamma}, epsilon '
                  f'{self.config.epsilon}, warm-up {self.config.warmup_steps} steps'
@@ -227,7 +225,7 @@ class Controller(Node):
 
     def on_action(self, msg: CameraAction, why=None):
         """A camera's action; ``why``: the verdict of ``validate.action_cause`` when the
-        process's :class:`ActionBus` has it already."""
+        process's :class:`ControllerBus` has it already."""
         self.health.heard('camera_actions')
         if why is None:
             why = validate.action_cause(msg, self.net)
@@ -255,21 +253,23 @@ class Controller(Node):
         self.decide(self.step, self.feedback(msg) if msg is not None else None)
         self.step += 1
 
-    def on_fused_timer(self, msg: LinkState):
+    def on_fused_timer(self, msg: LinkState, why=None):
         self.health.heard('fused_state')
-        if self._usable(msg):
+        if self._usable(msg, why):
             self.latest = msg
 
-    def _usable(self, msg: LinkState) -> bool:
-        why = check_state(msg, self.index)
+    def _usable(self, msg: LinkState, why=None) -> bool:
+        """``why``: ``check_state``'s verdict when the process's bus has it already."""
+        if why is None:
+            why = check_state(msg, self.index)
         if why:
             self._refuse('fused state', f' of step {msg.step}: {why}; keeping the last good '
                                         'policy')
         return not why
 
-    def on_fused(self, msg: LinkState):
+    def on_fused(self, msg: LinkState, why=None):
         self.health.heard('fused_state')
-        if not self._usable(msg):
+        if not self._usable(msg, why):
             # refused: no effect, except that the state this camera waits for (step
             # self.step) is decided without an update if no good one comes within the timeout
             if msg.step == self.step and self.waiting is None:
@@ -391,11 +391,13 @@ class Controller(Node):
             self.get_logger().warn(f'set_tilt rejected ({self.rejected} so far): {res.message}')
 
 
-class ActionBus:
-    """The controllers of one process (a node group) share one /ttcx/camera_actions
-    subscription: each action is taken from DDS and checked once and handed to every member,
-    instead of N subscriptions each taking all N cameras' actions (N² deliveries a step, each a
-    pass of the executor). A controller alone in its process has a bus of its own.
+class ControllerBus:
+    """What the controllers of one process (a node group) share: one /ttcx/camera_actions
+    subscription and one /ttcx/fused_state subscription. Each action and each fused state is
+    taken from DDS, decoded and checked once (per network) and handed to every member, instead of
+    N subscriptions each taking every message (N² action deliveries a step, N decodings of a
+    fused state of every link, each a pass of the executor). A controller alone in its process
+    has a bus of its own.
 
     The bus also publishes its members' actions (:meth:`post`), after the callbacks already
     waiting in the executor: when a fused state arrives, every member decides and sends its
@@ -407,12 +409,30 @@ class ActionBus:
         self.owner = owner
         self.members = []
         self.posted = []  # (publisher, CameraAction) not yet published
+        self.fused = []  # (member, its callback) of the fused-state subscription
+        self.fused_sub = None
         owner.create_subscription(CameraAction, ros_io.TOPIC_CAMERA_ACTIONS, self.on_action,
                                   ros_io.QOS_STEP)
         # a one-shot wake-up (the EventsExecutor has no guard conditions): its event queues
         # behind those already waiting, such as the other members' copies of the fused state
         self.wake = owner.create_timer(1e-6, self._on_wake, clock=ros_io.wall_clock())
         self.wake.cancel()
+
+    def follow_fused(self, member: 'Controller', callback):
+        """Hand ``member`` every fused state from now on: ``callback(msg, why)``, ``why`` as
+        ``check_state`` gives it (made, with the subscription on the owner, by the first)."""
+        if self.fused_sub is None:
+            self.fused_sub = self.owner.create_subscription(
+                LinkState, ros_io.TOPIC_FUSED_STATE, self.on_fused, ros_io.QOS_STEP)
+        self.fused.append((member, callback))
+
+    def on_fused(self, msg: LinkState):
+        verdicts = {}  # per network fingerprint, as for the actions
+        for member, callback in list(self.fused):
+            key = member.meta['fingerprint']
+            if key not in verdicts:
+                verdicts[key] = check_state(msg, member.index)
+            callback(msg, verdicts[key])
 
     def post(self, publisher, msg: CameraAction):
         """Publish ``msg`` once the callbacks already waiting have run."""
@@ -432,7 +452,7 @@ class ActionBus:
             publisher.publish(msg)
 
     @classmethod
-    def join(cls, node: 'Controller') -> 'ActionBus':
+    def join(cls, node: 'Controller') -> 'ControllerBus':
         """The bus of ``node``'s executor (made, with its subscription on ``node``, by the
         first controller that joins)."""
         executor = node.executor

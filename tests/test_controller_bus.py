@@ -1,11 +1,13 @@
-"""The controllers of one process share one camera-actions subscription (ActionBus): each
-action is checked once per network and handed to every member; a controller alone, or one whose
-executor lost the bus's owner, gets a bus of its own. Plain objects stand in for rclpy's."""
+"""The controllers of one process share one camera-actions and one fused-state subscription
+(ControllerBus): each message is checked once per network and handed to every member; a
+controller alone, or one whose executor lost the bus's owner, gets a bus of its own; the
+members' actions go out after the callbacks already waiting. Plain objects stand in for
+rclpy's."""
 
 from types import SimpleNamespace
 
 from ttcx_controller import controller_node
-from ttcx_controller.controller_node import ActionBus
+from ttcx_controller.controller_node import ControllerBus
 from ttcx_core.ros import ros_io
 
 
@@ -59,10 +61,12 @@ class Member:
         self.subscriptions = 0
         self.meta = {'fingerprint': fingerprint}
         self.net = fingerprint
+        self.index = fingerprint  # what check_state reads of the member
         self.heard = []
 
     def create_subscription(self, *args):
         self.subscriptions += 1
+        return SimpleNamespace(topic=args[1])
 
     def create_timer(self, period, callback, clock=None):
         self.timer = WakeTimer(callback)
@@ -81,7 +85,7 @@ def test_members_of_one_executor_share_one_subscription_and_one_check(monkeypatc
     monkeypatch.setattr(controller_node.validate, 'action_cause', action_cause)
     ex = Executor()
     members = [Member(ex) for _ in range(5)] + [Member(ex, 'net-b')]
-    buses = {id(ActionBus.join(m)) for m in members}
+    buses = {id(ControllerBus.join(m)) for m in members}
     assert len(buses) == 1 and sum(m.subscriptions for m in members) == 1
     bus = ros_io.shared(ex, 'action_bus')
     bus.on_action(SimpleNamespace(step=3))
@@ -93,15 +97,15 @@ def test_members_of_one_executor_share_one_subscription_and_one_check(monkeypatc
 
 def test_a_controller_alone_or_after_its_bus_owner_left_gets_its_own_bus():
     alone = Member(None)
-    ActionBus.join(alone)
+    ControllerBus.join(alone)
     assert alone.subscriptions == 1
     ex = Executor()
     first, second = Member(ex), Member(ex)
-    bus = ActionBus.join(first)
-    assert ActionBus.join(second) is bus and second.subscriptions == 0
+    bus = ControllerBus.join(first)
+    assert ControllerBus.join(second) is bus and second.subscriptions == 0
     ex.nodes.remove(first)  # the owner's node is gone from the executor
     third = Member(ex)
-    assert ActionBus.join(third) is not bus and third.subscriptions == 1
+    assert ControllerBus.join(third) is not bus and third.subscriptions == 1
 
 
 def test_nodes_of_one_executor_publish_one_diagnostics_array(monkeypatch):
@@ -179,8 +183,8 @@ def test_a_cancelled_timer_reset_later_fires_under_the_events_executor():
 def test_the_bus_publishes_its_members_actions_after_the_waiting_callbacks_in_order():
     ex = Executor()
     first, second = Member(ex), Member(ex)
-    bus = ActionBus.join(first)
-    assert ActionBus.join(second) is bus
+    bus = ControllerBus.join(first)
+    assert ControllerBus.join(second) is bus
     sent = []
     bus.post(Publisher(sent), 'action of camera 1')
     bus.post(Publisher(sent), 'action of camera 2')
@@ -193,3 +197,25 @@ def test_the_bus_publishes_its_members_actions_after_the_waiting_callbacks_in_or
     bus.publish_posted()  # destroy_node: what is left goes out, nothing twice
     bus.publish_posted()
     assert sent == ['action of camera 1', 'action of camera 2', 'action of camera 2, step 2']
+
+
+def test_members_share_one_fused_state_subscription_and_one_check_per_network(monkeypatch):
+    checks = []
+
+    def check_state(msg, index):
+        checks.append(index)
+        return 'wrong array lengths' if msg.step < 0 else ''
+    monkeypatch.setattr(controller_node, 'check_state', check_state)
+    ex = Executor()
+    members = [Member(ex) for _ in range(3)] + [Member(ex, 'net-b')]
+    bus = ControllerBus.join(members[0])
+    heard = {id(m): [] for m in members}
+    for m in members:
+        assert ControllerBus.join(m) is bus
+        bus.follow_fused(m, lambda msg, why, m=m: heard[id(m)].append((msg.step, why)))
+    assert members[0].subscriptions == 2 and sum(m.subscriptions for m in members) == 2
+    bus.on_fused(SimpleNamespace(step=7))
+    bus.on_fused(SimpleNamespace(step=-1))
+    assert checks == ['net-a', 'net-b', 'net-a', 'net-b']  # once per network and message
+    for m in members:
+        assert heard[id(m)] == [(7, ''), (-1, 'wrong array lengths')]
