@@ -12,7 +12,8 @@ latency. Segments per step t (medians and p99 over the steps):
 - ``obs_to_last_action``: the probe's last observation -> last action of step t + 1, apart for
   the steps after which the predictor forecasts (``forecast``: (t + 1) % 5 == 0) and the others.
 
-    ./ttcx run python scripts/bench_latency.py [--minutes 120] [--label base] [-- LAUNCH OPTIONS]
+    ./ttcx run python scripts/bench_latency.py [--minutes 120] [--label base] [--graph G]
+        [-- LAUNCH OPTIONS]
 
 Prints one JSON line per run; appends it to runs/bench-latency.jsonl. Run several labels one
 after the other (same machine, same load) to compare.
@@ -108,6 +109,8 @@ def main(argv=None) -> int:
     ap.add_argument('--label', default='run')
     ap.add_argument('--root', type=Path, default=ROOT, help='checkout whose launcher runs')
     ap.add_argument('--cameras', type=int, default=6)
+    ap.add_argument('--graph', type=Path, default=None,
+                    help="graph file (default: the checkout's graphs/flatbush.yaml)")
     ap.add_argument('launch', nargs=argparse.REMAINDER, help='-- then launcher options')
     a = ap.parse_args(argv)
     from ttcx_bringup.launcher import pick_domain
@@ -116,7 +119,7 @@ def main(argv=None) -> int:
     probe = Probe(domain)
     with tempfile.TemporaryDirectory() as tmp:
         cmd = [sys.executable, str(a.root / 'scripts/ttcx_launch.py'),
-               str(a.root / 'graphs/flatbush.yaml'), '--domain-id', str(domain),
+               str(a.graph or a.root / 'graphs/flatbush.yaml'), '--domain-id', str(domain),
                '--arg', f'begin_min={a.begin}', '--arg', f'end_min={a.begin + a.minutes}',
                '--log-dir', tmp] + extra
         t0 = time.monotonic()
