@@ -60,3 +60,56 @@ def test_trigger_timer_on_simulated_time_is_refused_on_the_events_executor(spawn
     assert proc.wait(timeout=60) == 2, out.text()
     assert 'needs the single-threaded executor' in out.text()
     assert '--executor single' in out.text()
+
+
+def test_the_forecast_waits_for_the_decisions_and_comes_before_the_next_fusion():
+    """The node in this process, its callbacks called directly (no DDS, no timing): a block's
+    forecast is made once every camera that acted has sent its next action, else when the next
+    step's first observation arrives, and at the stop if still due."""
+    import rclpy
+    from builtin_interfaces.msg import Time
+    from ttcx_core.network import load_network
+    from ttcx_core.ros.network_msgs import network_to_msg
+    from ttcx_msgs.msg import CameraAction, CameraObservation
+    from ttcx_predictor.predictor_node import Predictor
+    net = load_network('flatbush')
+    cams = [c.camera_id for c in net.cameras]
+    rclpy.init(args=['--ros-args', '-p', 'forecast_every:=1'])  # persistence: no model_path
+    try:
+        node = Predictor()
+        node.on_network(network_to_msg(net))
+        events = []
+        node.pub_state.publish = lambda m: events.append(('fused', m.step))
+        node.pub_fc.publish = lambda m: events.append(('forecast', m.step))
+
+        def act(step, who):
+            for c in who:
+                o = net.camera(c).orientations[0]
+                node.on_action(CameraAction(camera_id=c, step=step, orientation=0,
+                                            covered_link_ids=list(o.link_ids)))
+
+        def observe(step, who):
+            for c in who:
+                links = list(net.camera(c).orientations[0].link_ids)
+                msg = CameraObservation(camera_id=c, step=step, interval_s=60.0, orientation=0,
+                                        link_ids=links, volumes=[600.0] * len(links),
+                                        speeds=[10.0] * len(links), counts=[10] * len(links))
+                msg.header.stamp = Time(sec=25200 + 60 * (step + 1))
+                node.on_observation(msg)
+
+        act(0, cams)
+        observe(0, cams)
+        assert events == [('fused', 0)]  # the forecast waits for the decisions of step 1
+        act(1, cams[:-1])
+        assert events == [('fused', 0)]
+        act(1, cams[-1:])
+        assert events == [('fused', 0), ('forecast', 0)]
+        observe(1, cams)  # no decisions heard for step 2: the next observation brings it
+        observe(2, cams[:1])
+        assert events[2:] == [('fused', 1), ('forecast', 1)]
+        observe(2, cams[1:])
+        assert events[4:] == [('fused', 2)]
+        node.destroy_node()  # the forecast still due is made at the stop
+        assert events[5:] == [('forecast', 2)]
+    finally:
+        rclpy.try_shutdown()

@@ -201,7 +201,6 @@ class Predictor(Node):
                    if self.validator.rejected else ''))
         self.step = step + 1
 
-
     def forecast_now(self):
         """Make and publish the forecast due (if one is)."""
         if self.forecast_due is None:
