@@ -95,10 +95,11 @@ class Probe:
             if t in self.obs:
                 pred.append(1e3 * (self.fused[t] - self.obs[t]))
             if len(acts) >= cameras:
-                ctrl.append(1e3 * (max(acts.values()) - self.fused[t]))
+                last = max(acts.values())
+                ctrl.append(1e3 * (last - self.fused[t]))
                 if t in self.obs:
                     kind = 'forecast' if (t + 1) % every == 0 else 'other'
-                    total[kind].append(1e3 * (max(acts.values()) - self.obs[t]))
+                    total[kind].append(1e3 * (last - self.obs[t]))
         return pred, ctrl, total
 
 

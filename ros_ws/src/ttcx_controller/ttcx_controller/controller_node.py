@@ -427,11 +427,18 @@ class ControllerBus:
         self.fused.append((member, callback))
 
     def on_fused(self, msg: LinkState):
-        verdicts = {}  # per network fingerprint, as for the actions
-        for member, callback in list(self.fused):
+        self._hand_out(msg, self.fused, lambda m: check_state(msg, m.index))
+
+    @staticmethod
+    def _hand_out(msg, targets, check):
+        """``callback(msg, verdict)`` for each (member, callback) of ``targets``; the verdict
+        ``check(member)`` is computed once per network fingerprint (members of one graph share
+        one network)."""
+        verdicts = {}
+        for member, callback in list(targets):
             key = member.meta['fingerprint']
             if key not in verdicts:
-                verdicts[key] = check_state(msg, member.index)
+                verdicts[key] = check(member)
             callback(msg, verdicts[key])
 
     def post(self, publisher, msg: CameraAction):
@@ -465,12 +472,8 @@ class ControllerBus:
         return bus
 
     def on_action(self, msg: CameraAction):
-        verdicts = {}  # per network fingerprint (members of one graph share one network)
-        for m in list(self.members):
-            key = m.meta['fingerprint']
-            if key not in verdicts:
-                verdicts[key] = validate.action_cause(msg, m.net)
-            m.on_action(msg, verdicts[key])
+        self._hand_out(msg, [(m, m.on_action) for m in self.members],
+                       lambda m: validate.action_cause(msg, m.net))
 
 
 def main(args=None):
