@@ -4,9 +4,14 @@ at batch 32, K = 12, d_model 64, 8 heads, 2 layers (the paper's model) on a 207-
 today's model (``stgp.py`` at a git revision, default the one before issue 15's work) against
 the current one, alternating step by step in one process so load on the machine hits both
 alike; medians. Both are seeded identically; the script also checks they compute the same loss
-(the new graph convolution is the same formula, reordered).
+with dropout off (the new graph convolution is the same formula, reordered; the dropout masks
+come from another random stream since the tenth session).
 
     nice ./ttcx run python scripts/bench_training.py [--rev 70dbf2d] [--steps 5] [--links 207]
+        [--malloc default|every-block]
+
+``--malloc`` is process-wide (both codes get it): the allocator's gain is the ratio of two
+runs, one with each, alternated.
 
 The graph is T-GCN's Los-loop adjacency (``data/los/los_adj.csv``, see docs) when present,
 else a random directed graph with the same number of links and ~13 neighbours per link.
@@ -59,8 +64,15 @@ def main() -> int:
     ap.add_argument('--batch', type=int, default=32)
     ap.add_argument('--threads', type=int, default=2)
     ap.add_argument('--out', type=Path, default=ROOT / 'runs/bench/training.json')
+    ap.add_argument('--malloc', choices=('default', 'every-block'), default='default',
+                    help="glibc's malloc as it is, or train's setting (keep_freed_memory("
+                         "every_block=True)); process-wide, so both codes get it: compare "
+                         'two runs')
     a = ap.parse_args()
     torch.set_num_threads(a.threads)
+    if a.malloc == 'every-block':
+        from ttcx_predictor.forecaster import keep_freed_memory
+        keep_freed_memory(every_block=True)
     from ttcx_predictor import stgp as new_mod
     old_mod = load_old(a.rev)
     adj, graph = adjacency(a.links)
@@ -75,10 +87,16 @@ def main() -> int:
              torch.randn(b, k, n, 1, generator=g), torch.randn(b, k, 2, generator=g))
     target = torch.randn(b, k, n, generator=g)
     times = {'today': [], 'new': []}
+    # the same formula: with dropout off (eval) both give the same loss on the same weights
     losses = {}
+    with torch.no_grad():
+        for name in ('today', 'new'):
+            losses[name] = torch.mean((models[name].eval()(*batch) - target) ** 2).item()
+            models[name].train()
+    same = bool(np.isclose(losses['today'], losses['new'], rtol=1e-5))
     for i in range(a.steps + 1):
         for name in ('today', 'new'):
-            torch.manual_seed(100 + i)  # the same dropout masks for both
+            torch.manual_seed(100 + i)  # the same random stream for both
             t0 = time.perf_counter()
             loss = torch.mean((models[name](*batch) - target) ** 2)
             opts[name].zero_grad()
@@ -87,12 +105,11 @@ def main() -> int:
             dt = time.perf_counter() - t0
             if i:  # the first step warms up
                 times[name].append(dt)
-            losses.setdefault(name, []).append(loss.item())
     res = {'graph': graph, 'links': n, 'batch': b, 'threads': a.threads, 'steps': a.steps,
-           'today_rev': a.rev,
+           'today_rev': a.rev, 'malloc': a.malloc,
            'today_step_s_median': round(statistics.median(times['today']), 3),
            'new_step_s_median': round(statistics.median(times['new']), 3),
-           'losses_equal': bool(np.allclose(losses['today'], losses['new'], rtol=1e-4))}
+           'eval_losses_equal': same}
     res['speedup'] = round(res['today_step_s_median'] / res['new_step_s_median'], 2)
     a.out.parent.mkdir(parents=True, exist_ok=True)
     a.out.write_text(json.dumps(res, indent=2))

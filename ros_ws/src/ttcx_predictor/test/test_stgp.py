@@ -165,6 +165,37 @@ print((resource.getrusage(resource.RUSAGE_SELF).ru_minflt - r0) / 5)
     assert faults['fresh'] > 10 * max(faults['keep'], 100), faults
 
 
+def test_training_blocks_larger_than_any_mmap_threshold_come_from_the_heap():
+    """A training step's largest intermediates (66 MB at 207 links, batch 32) are above the
+    largest mmap threshold glibc allows (32 MiB), so by default each is a new mapping that
+    faults in page by page; ``keep_freed_memory(every_block=True)`` serves every block from
+    the heap and keeps what is freed. Counted, not timed, in fresh interpreters: page faults
+    while 48 MB blocks are allocated, written and freed, once the heap has grown to hold them."""
+    import subprocess
+    import sys
+    code = """
+import resource, sys, torch
+from ttcx_predictor.forecaster import keep_freed_memory
+if sys.argv[1] == 'every':
+    assert keep_freed_memory(every_block=True)
+def work():
+    a = torch.ones(12 << 20)  # 48 MB
+    b = a * 2.0
+    return float(b[-1] + a[0])
+for _ in range(8):  # the heap grows over the first rounds (measured: steady from the sixth)
+    work()
+r0 = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+for _ in range(5):
+    work()
+print((resource.getrusage(resource.RUSAGE_SELF).ru_minflt - r0) / 5)
+"""
+    faults = {mode: float(subprocess.run([sys.executable, '-c', code, mode], check=True,
+                                         capture_output=True, text=True).stdout)
+              for mode in ('default', 'every')}
+    # two 48 MB blocks are ~23,000 pages a round when mapped afresh
+    assert faults['default'] > 10_000 and faults['every'] < 1_000, faults
+
+
 def test_both_directions_let_a_link_hear_the_links_that_feed_it():
     """A[p][q] = 1: p feeds q. Link 3 feeds nothing, so downstream-only it hears only itself;
     with both directions it also hears link 1, which feeds it."""
@@ -200,3 +231,19 @@ def test_spatial_attention_mixes_every_link_and_the_options_round_trip_the_confi
     x = torch.randn(1, K, N, 2)
     xt, yt = torch.randn(1, K, 2), torch.randn(1, K, 2)
     assert torch.allclose(again.eval().predict(x, xt, yt), m.predict(x, xt, yt))
+
+
+def test_dropout_zeroes_p_of_the_elements_scales_the_rest_and_is_off_in_eval():
+    from ttcx_predictor.stgp import Dropout
+    torch.manual_seed(0)
+    drop = Dropout(0.1)
+    x = torch.full((200_000,), 2.0, requires_grad=True)
+    y = drop(x)
+    kept = y != 0
+    assert abs(1 - kept.float().mean().item() - 0.1) < 0.005
+    assert torch.allclose(y[kept], torch.tensor(2.0 / 0.9))
+    y.sum().backward()  # the gradient flows through the kept elements only, scaled alike
+    assert torch.equal(x.grad != 0, kept) and torch.allclose(x.grad[kept], torch.tensor(1 / 0.9))
+    assert torch.equal(drop.eval()(x), x) and torch.equal(Dropout(0.0).train()(x), x)
+    with pytest.raises(ValueError, match='dropout probability'):
+        Dropout(1.0)

@@ -62,6 +62,29 @@ def test_training_learns_is_seeded_and_writes_a_network_aware_checkpoint(days, t
         load_checkpoint(tmp_path / 'junk.pt')
 
 
+def test_the_absolute_error_can_be_trained_on_instead_of_the_squared_one(days, tmp_path):
+    """--loss mae: the batch loss is the mean absolute error, the model trains on it and the
+    checkpoint says so; an unknown loss is refused before any training."""
+    from ttcx_predictor.train import batch_loss
+
+    class Echo(torch.nn.Module):
+        def forward(self, x, xt, y_in, yt):
+            return x[..., 0]
+    x = torch.tensor([[[[1.0, 1.0], [-3.0, 1.0]]]])
+    batch = (x, None, None, None, torch.zeros(1, 1, 2))
+    assert batch_loss(Echo(), batch, 'mse')[0].item() == pytest.approx(5.0)
+    assert batch_loss(Echo(), batch, 'mae')[0].item() == pytest.approx(2.0)
+    s = load_sim_dataset(days).aggregate(5)
+    ck = train(s, tmp_path / 'a.pt', seed=3, epochs=3, patience=10, batch=8, horizon=3,
+               d_model=8, heads=2, layers=1, progress=False, loss='mae')
+    hist, t = ck['trained']['history'], ck['trained']
+    assert t['loss'] == 'mae' and 'best_val_mae' in t and 'val_mse' not in hist[0]
+    assert hist[-1]['train_mae'] < hist[0]['train_mae']
+    with pytest.raises(ValueError, match="loss 'huber'"):
+        train(s, tmp_path / 'b.pt', epochs=1, progress=False, loss='huber')
+    assert not (tmp_path / 'b.pt').exists()
+
+
 def test_the_cli_refuses_a_folder_without_days(tmp_path, capsys):
     assert main(['--data', str(tmp_path), '--out', str(tmp_path / 'm.pt')]) == 2
     assert 'no day_*.parquet' in capsys.readouterr().err

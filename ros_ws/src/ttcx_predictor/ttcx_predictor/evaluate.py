@@ -359,7 +359,12 @@ def main(argv=None) -> int:
     ap.add_argument('--fully-observed-only', action='store_true',
                     help='skip the camera-masked settings (loop detectors see every sensor)')
     ap.add_argument('--threads', type=int, default=0, help='torch threads (0: torch default)')
+    ap.add_argument('--default-malloc', action='store_true',
+                    help="leave glibc's malloc as it is (default: every block from the heap)")
     a = ap.parse_args(argv)
+    if not a.default_malloc:
+        from .forecaster import keep_freed_memory
+        keep_freed_memory(every_block=True)
     if a.threads:
         torch.set_num_threads(a.threads)
     try:

@@ -43,21 +43,30 @@ _LOADED = {}
 
 MMAP_THRESHOLD = 32 << 20  # glibc's largest; above it allocations are always mapped
 TRIM_THRESHOLD = 256 << 20
+TRIM_THRESHOLD_ALL = (1 << 31) - 1  # the largest mallopt takes (an int)
 
 
-def keep_freed_memory() -> bool:
+def keep_freed_memory(every_block: bool = False) -> bool:
     """Tell glibc's malloc to serve blocks up to 32 MiB from its heap and keep up to 256 MiB of
     freed memory instead of returning it to the kernel (``mallopt`` M_MMAP_THRESHOLD,
     M_TRIM_THRESHOLD). Torch allocates every intermediate tensor afresh; by default a block over
     glibc's moving threshold is a new mapping whose pages fault in, zeroed, on first touch:
     on a 360-link graph one forward pass took 18,000 page faults and ~27 ms of kernel time
     (``scripts/bench_predictor.py``). A process-wide setting, for processes that run the model
-    (the predictor, the benchmarks); a no-op (False) where there is no glibc."""
+    (the predictor, the benchmarks); a no-op (False) where there is no glibc.
+
+    ``every_block``: training. Its blocks are larger than glibc lets any threshold be (a
+    [32, 12, 207, 207] attention map is 66 MB): every block comes from the heap (M_MMAP_MAX
+    0), which keeps up to 2 GiB freed (a training step at 207 links took ~350,000 page faults
+    before, none after; docs/testing.md). The process's memory then stays at its peak."""
     import ctypes
     import ctypes.util
     try:
         libc = ctypes.CDLL(ctypes.util.find_library('c') or 'libc.so.6')
-        m_trim_threshold, m_mmap_threshold = -1, -3
+        m_trim_threshold, m_mmap_threshold, m_mmap_max = -1, -3, -4
+        if every_block:
+            return bool(libc.mallopt(m_mmap_max, 0)) and \
+                bool(libc.mallopt(m_trim_threshold, TRIM_THRESHOLD_ALL))
         return bool(libc.mallopt(m_mmap_threshold, MMAP_THRESHOLD)) and \
             bool(libc.mallopt(m_trim_threshold, TRIM_THRESHOLD))
     except (OSError, AttributeError):
@@ -92,14 +101,17 @@ def _file_hash(path: Path) -> str:
 
 def enable_fast_inference_cached(model, path: Path, batch: int = 1) -> str:
     """``model.enable_fast_inference`` with the traced, frozen modules kept on disk, keyed by
-    the checkpoint's SHA-256 and the torch version, so a respawned predictor loads them (about a
-    second) instead of tracing again (many seconds). A cache that cannot be read or written is
-    not an error: the model is traced as before. :return: 'loaded', 'traced+saved' or 'traced'.
+    the checkpoint's SHA-256, the model code's (``stgp.py``) and the torch version, so a
+    respawned predictor loads them (about a second) instead of tracing again (many seconds). A
+    cache that cannot be read or written is not an error: the model is traced as before.
+    :return: 'loaded', 'traced+saved' or 'traced'.
     """
     import warnings
     # v4: the decoder step updates its state in place (v3 returned it; v1 traced whole forward
-    # passes per decoder length)
-    key = f'{_file_hash(path)[:32]}-torch{torch.__version__}-b{batch}-v4'
+    # passes per decoder length); since v4 a change of stgp.py also makes a new key
+    from . import stgp
+    key = (f'{_file_hash(path)[:32]}-{_file_hash(Path(stgp.__file__))[:12]}'
+           f'-torch{torch.__version__}-b{batch}-v4')
     folder = trace_cache_dir() / key
     keys = model.fast_keys(batch)
     files = [folder / f'{kk[0]}.pt' for kk in keys]

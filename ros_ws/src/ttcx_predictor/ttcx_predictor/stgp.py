@@ -184,6 +184,25 @@ class ConvAttention(nn.Module):
         return self.attend(qh, kh, vh, future)
 
 
+class Dropout(nn.Module):
+    """Inverted dropout, as ``nn.Dropout``: in training each element is zeroed with probability
+    p and the rest scaled by 1 / (1 - p); in eval the identity. The mask comes from
+    ``torch.rand`` (elements with a uniform draw below p are dropped) instead of
+    ``bernoulli_``, which on this CPU takes 1.8x as long per element (docs/testing.md); the
+    same distribution, another random stream."""
+
+    def __init__(self, p: float):
+        super().__init__()
+        if not 0.0 <= p < 1.0:
+            raise ValueError(f'dropout probability must be in [0, 1), got {p}')
+        self.p = float(p)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        if not self.training or self.p == 0.0:
+            return x
+        return torch.where(torch.rand_like(x) >= self.p, x * (1.0 / (1.0 - self.p)), 0.0)
+
+
 def feed_forward(d_model: int) -> nn.Sequential:
     """The position-wise feed-forward block of a transformer layer (width 2 d_model)."""
     return nn.Sequential(nn.Linear(d_model, 2 * d_model), nn.GELU(),
@@ -200,7 +219,7 @@ class EncoderLayer(nn.Module):
         self.ff = feed_forward(d_model)
         self.norms = nn.ModuleList(nn.LayerNorm(d_model) for _ in range(3))
         self.link_norm = nn.LayerNorm(d_model) if spatial_attention else None
-        self.drop = nn.Dropout(dropout)
+        self.drop = Dropout(dropout)
 
     def forward(self, x):
         """:param x: [b, t, n, d] -> same."""
@@ -222,7 +241,7 @@ class DecoderLayer(nn.Module):
         self.ff = feed_forward(d_model)
         self.norms = nn.ModuleList(nn.LayerNorm(d_model) for _ in range(4))
         self.link_norm = nn.LayerNorm(d_model) if spatial_attention else None
-        self.drop = nn.Dropout(dropout)
+        self.drop = Dropout(dropout)
 
     def forward(self, y, memory):
         """:param y: [b, ty, n, d] decoder input; :param memory: [b, tx, n, d] -> [b, ty, n, d]"""

@@ -113,20 +113,30 @@ def make_batch(x, y, xt, yt, series: Series, rng: np.random.Generator, masked: b
             t(np.isfinite(sy).astype(np.float64)))
 
 
-def batch_loss(model, batch) -> Tuple[torch.Tensor, float]:
-    """MSE of the volumes, plus with the speed head the MSE of the speeds over the cells whose
-    speed is known (no vehicle, no speed: masked out). :return: (loss, speed part)"""
+LOSSES = ('mse', 'mae')
+
+
+def _error(diff: torch.Tensor, loss: str) -> torch.Tensor:
+    return diff.square() if loss == 'mse' else diff.abs()
+
+
+def batch_loss(model, batch, loss: str = 'mse') -> Tuple[torch.Tensor, float]:
+    """The mean squared (``loss`` 'mse') or absolute ('mae') error of the volumes, plus with the
+    speed head that of the speeds over the cells whose speed is known (no vehicle, no speed:
+    masked out). :return: (loss, speed part)"""
+    if loss not in LOSSES:
+        raise ValueError(f'loss {loss!r}: one of {", ".join(LOSSES)}')
     out = model(*batch[:4])
     if len(batch) == 5:
-        return torch.mean((out - batch[4]) ** 2), 0.0
-    vol = torch.mean((out[..., 0] - batch[4]) ** 2)
+        return torch.mean(_error(out - batch[4], loss)), 0.0
+    vol = torch.mean(_error(out[..., 0] - batch[4], loss))
     known = batch[6]
-    sp = torch.sum(known * (out[..., 1] - batch[5]) ** 2) / known.sum().clamp(min=1.0)
+    sp = torch.sum(known * _error(out[..., 1] - batch[5], loss)) / known.sum().clamp(min=1.0)
     return vol + sp, float(sp.detach())
 
 
 def evaluate(model, data, series, rng, batch: int, inputs: Optional[Dict] = None,
-             speed=None) -> float:
+             speed=None, loss: str = 'mse') -> float:
     model.eval()
     x, y, xt, yt = data
     losses = []
@@ -135,7 +145,7 @@ def evaluate(model, data, series, rng, batch: int, inputs: Optional[Dict] = None
             sl = slice(i, i + batch)
             b = make_batch(x[sl], y[sl], xt[sl], yt[sl], series, rng, inputs=inputs,
                            speed=None if speed is None else (speed[0][sl], speed[1][sl]))
-            losses.append(batch_loss(model, b)[0].item() * len(b[0]))
+            losses.append(batch_loss(model, b, loss)[0].item() * len(b[0]))
     return sum(losses) / len(x)
 
 
@@ -145,7 +155,7 @@ def train(series: Series, out: Path, epochs: int = 30, patience: int = 5, batch:
           source: str = '', split=(6, 2, 2), directions: int = 1,
           spatial_attention: bool = False, inputs: Optional[Dict] = None,
           speed_head: bool = False, series_split: Optional[Tuple[float, ...]] = None,
-          max_minutes: Optional[float] = None) -> Dict:
+          max_minutes: Optional[float] = None, loss: str = 'mse') -> Dict:
     """Train STGP on ``series`` and write the checkpoint ``out``. ``inputs``: how the inputs are
     made, stored in the checkpoint for the live forecaster: ``fused`` (feed the fused state, not
     zeros, where unobserved) and ``minutes_per_step`` (masks drawn per control step).
@@ -155,8 +165,12 @@ def train(series: Series, out: Path, epochs: int = 30, patience: int = 5, batch:
     (train, val, test) fractions of the whole series instead of the day split (T-GCN's
     protocol; ``data.split_series``), stored in the checkpoint for ``evaluate``.
     ``max_minutes``: stop after the first epoch that ends past this wall-clock budget (the best
-    epoch's weights are kept and the checkpoint says ``stopped: time budget``)."""
+    epoch's weights are kept and the checkpoint says ``stopped: time budget``). ``loss``:
+    'mse' (the default) or 'mae', the error trained on and early-stopped on; the history's
+    keys name it (``train_mse`` / ``val_mse``, or ``train_mae`` / ``val_mae``)."""
     inputs = {'fused': False, 'minutes_per_step': 1, **(inputs or {})}
+    if loss not in LOSSES:
+        raise ValueError(f'loss {loss!r}: one of {", ".join(LOSSES)}')
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
     split_info = None
@@ -202,18 +216,18 @@ def train(series: Series, out: Path, epochs: int = 30, patience: int = 5, batch:
             idx = order[i:i + batch]
             b = make_batch(*(a[idx] for a in train_data), series, rng, inputs=inputs,
                            speed=None if train_sp is None else tuple(a[idx] for a in train_sp))
-            loss, sp = batch_loss(model, b)
+            err, sp = batch_loss(model, b, loss)
             opt.zero_grad()
-            loss.backward()
+            err.backward()
             opt.step()
-            total += loss.item() * len(idx)
+            total += err.item() * len(idx)
             total_sp += sp * len(idx)
         val = evaluate(model, val_data, series, np.random.default_rng(seed + 1), batch, inputs,
-                       val_sp)
-        history.append({'epoch': epoch + 1, 'train_mse': total / len(order), 'val_mse': val,
-                        'epoch_s': time.monotonic() - te})
+                       val_sp, loss)
+        history.append({'epoch': epoch + 1, f'train_{loss}': total / len(order),
+                        f'val_{loss}': val, 'epoch_s': time.monotonic() - te})
         if speed_head:
-            history[-1]['train_speed_mse'] = total_sp / len(order)
+            history[-1][f'train_speed_{loss}'] = total_sp / len(order)
         if bar:
             bar.set_postfix(train=f'{total / len(order):.4f}', val=f'{val:.4f}')
             bar.update(1)
@@ -237,7 +251,8 @@ def train(series: Series, out: Path, epochs: int = 30, patience: int = 5, batch:
             'adjacency': series.adjacency, 'fingerprint': series.fingerprint,
             'norm': norm.to_dict(), 'step_min': series.step_min,
             'orientations': series.orientations, 'inputs': inputs,
-            'trained': {'seed': seed, 'epochs': len(history), 'best_val_mse': best,
+            'trained': {'seed': seed, 'epochs': len(history), f'best_val_{loss}': best,
+                        'loss': loss,
                         'history': history, 'days': {'train': tr_days, 'val': va_days,
                                                      'test': te_days},
                         'source': source, 'wall_s': time.monotonic() - t0,
@@ -357,11 +372,20 @@ def main(argv=None) -> int:
     ap.add_argument('--max-windows', type=int, help='subsample training windows (quick runs)')
     ap.add_argument('--max-minutes', type=float,
                     help='wall-clock budget: stop after the epoch that ends past it')
+    ap.add_argument('--loss', default='mse', choices=LOSSES,
+                    help='error trained and early-stopped on: mse (default) or mae (what '
+                         'DCRNN and Graph WaveNet train on)')
     ap.add_argument('--threads', type=int, default=0, help='torch threads (0: torch default)')
     ap.add_argument('--no-progress', action='store_true')
+    ap.add_argument('--default-malloc', action='store_true',
+                    help="leave glibc's malloc as it is (default: every block from the heap, "
+                         'freed memory kept: no page faults a step)')
     a = ap.parse_args(argv)
     if a.threads:
         torch.set_num_threads(a.threads)
+    if not a.default_malloc:
+        from .forecaster import keep_freed_memory
+        keep_freed_memory(every_block=True)
     try:
         split = tuple(int(x) for x in a.split.split(','))
         if len(split) != 3 or min(split) < 0 or split[0] < 1:
@@ -394,13 +418,14 @@ def main(argv=None) -> int:
         ckpt = train(series, a.out, a.epochs, a.patience, a.batch, a.lr, a.seed, a.horizon,
                      a.d_model, a.heads, a.layers, a.max_windows, not a.no_progress,
                      str(a.data or a.table or a.matrix or a.npz), split, a.directions,
-                     a.spatial_attention, inputs, a.speed_head, series_split, a.max_minutes)
+                     a.spatial_attention, inputs, a.speed_head, series_split, a.max_minutes,
+                     a.loss)
     except ValueError as e:
         print(f'train: {e}', file=sys.stderr)
         return 2
     t = ckpt['trained']
     print(json.dumps({'out': str(a.out), 'epochs': t['epochs'], 'stopped': t['stopped'],
-                      'best_val_mse': t['best_val_mse'],
+                      'loss': a.loss, f'best_val_{a.loss}': t[f'best_val_{a.loss}'],
                       'median_epoch_s': float(np.median([h['epoch_s'] for h in t['history']])),
                       'size_kb': round(a.out.stat().st_size / 1024)}))
     return 0
