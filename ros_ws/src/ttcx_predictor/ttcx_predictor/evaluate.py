@@ -344,7 +344,8 @@ def write(out: Path, results: Dict, info: Dict):
         plt.close(fig)
 
 
-def main(argv=None) -> int:
+def main(argv=None, tune_malloc: bool = False) -> int:
+    """The command line; ``tune_malloc`` as for ``train.main`` (run as a program)."""
     ap = argparse.ArgumentParser(description='STGP vs baselines on the test days.')
     add_data_arguments(ap)
     ap.add_argument('--model', type=Path, required=True)
@@ -362,7 +363,7 @@ def main(argv=None) -> int:
     ap.add_argument('--default-malloc', action='store_true',
                     help="leave glibc's malloc as it is (default: every block from the heap)")
     a = ap.parse_args(argv)
-    if not a.default_malloc:
+    if tune_malloc and not a.default_malloc:  # a process of its own: run as a program
         from .forecaster import keep_freed_memory
         keep_freed_memory(every_block=True)
     if a.threads:
@@ -385,4 +386,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == '__main__':
-    sys.exit(main())
+    sys.exit(main(tune_malloc=True))

@@ -341,7 +341,10 @@ def load_checkpoint(path: Path, link_ids: Optional[List[str]] = None,
     return model.eval(), ckpt
 
 
-def main(argv=None) -> int:
+def main(argv=None, tune_malloc: bool = False) -> int:
+    """The command line. ``tune_malloc`` (set when run as a program, ``python -m``): glibc's
+    malloc serves every block from its heap (``keep_freed_memory(every_block=True)``) unless
+    ``--default-malloc``; called from other code (tests) the process is left as it is."""
     ap = argparse.ArgumentParser(description='Train STGP and write a checkpoint.')
     add_data_arguments(ap)
     ap.add_argument('--out', type=Path, required=True)
@@ -383,7 +386,7 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     if a.threads:
         torch.set_num_threads(a.threads)
-    if not a.default_malloc:
+    if tune_malloc and not a.default_malloc:  # a process of its own: run as a program
         from .forecaster import keep_freed_memory
         keep_freed_memory(every_block=True)
     try:
@@ -432,4 +435,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == '__main__':
-    sys.exit(main())
+    sys.exit(main(tune_malloc=True))
