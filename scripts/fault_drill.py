@@ -113,7 +113,7 @@ def first_output(obs, name: str, t0: float):
             ts = [t for t, _ in obs.fused if t > t0]
         elif name.startswith('controller_'):
             cam = name[len('controller_'):]
-            ts = [t for t, c, _, _ in obs.actions if c == cam and t > t0]
+            ts = [t for t, c, _, _, pub in obs.actions if c == cam and pub > t0]
         elif name.startswith('detector_'):  # its camera's first observation counted in frames
             cam = name[len('detector_'):]
             ts = [t for t, c, _, src in obs.observations if c == cam and t > t0 and src == VISION]
@@ -212,9 +212,11 @@ def analyse(args, obs, out, rows: list, run_dir: Path, code: int):
         name = row['node']
         if name.startswith('controller_'):
             cam = name[len('controller_'):]
-            # the old instance's actions all arrive before the new one is started
-            old = {s: k for t, c, s, k in actions if c == cam and t < t_spawn}
-            new = [(s, k) for t, c, s, k in actions if c == cam and t >= t_spawn]
+            # the old instance published before it was killed, the new one after: told apart
+            # by their publication time (the old one's last actions may arrive after the new
+            # one is started on a busy machine)
+            old = {s: k for _, c, s, k, pub in actions if c == cam and pub < t0}
+            new = [(s, k) for _, c, s, k, pub in actions if c == cam and pub >= t0]
             row['last_decided_step'] = last = max(old) if old else None
             row['repeated_actions'] = sum(1 for s, k in new if old.get(s) == k)
             row['conflicting_actions'] = sum(1 for s, k in new if s in old and old[s] != k)

@@ -86,3 +86,38 @@ def test_a_hold_reaches_a_subscriber_that_joins_later_and_only_opens(ros_env):
         node.destroy_node()
         rclpy.try_shutdown(context=ctx)
         w.close()
+
+
+def test_a_late_action_keeps_the_time_it_was_published(ros_env):
+    """The fault drill tells a killed controller's actions from its successor's by when they
+    were published (DDS's source timestamp), not when the watcher heard them: an action that
+    waits 0.5 s to be taken keeps the time of its publication."""
+    import rclpy
+    from ttcx_core import names
+    from ttcx_core.ros import ros_io
+    from ttcx_msgs.msg import CameraAction
+    domain = int(ros_env['ROS_DOMAIN_ID'])
+    w = Watcher(domain, 'ttcx_test_watcher_actions')
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    node = rclpy.create_node('ttcx_test_controller_side', context=ctx)
+    pub = node.create_publisher(CameraAction, names.TOPIC_CAMERA_ACTIONS, ros_io.QOS_STEP)
+    try:
+        end = time.monotonic() + 30
+        while pub.get_subscription_count() < 1 and time.monotonic() < end:
+            time.sleep(0.05)
+        w.running = False  # the watcher stops taking messages
+        w.thread.join(timeout=5)
+        sent = time.monotonic()
+        pub.publish(CameraAction(camera_id='2', step=7, orientation=1))
+        time.sleep(0.5)
+        end = time.monotonic() + 30
+        while not w.actions and time.monotonic() < end:
+            w.executor.spin_once(timeout_sec=0.05)
+        (heard, camera, step, orientation, published), = w.actions
+        assert (camera, step, orientation) == ('2', 7, 1)
+        assert heard >= sent + 0.5 and abs(published - sent) < 0.2, (sent, published, heard)
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+        w.close()

@@ -213,7 +213,9 @@ class Watcher:
         self.lock = threading.Lock()
         self.truth: Dict[int, float] = {}  # step -> wall time first heard
         self.fused: List[tuple] = []  # (wall, step)
-        self.actions: List[tuple] = []  # (wall, camera, step, orientation)
+        # (wall, camera, step, orientation, wall when it was published): the publication time
+        # tells an instance's actions from its successor's even when the first arrive late
+        self.actions: List[tuple] = []
         self.forecasts: List[tuple] = []  # (wall, step, warmup)
         self.routes: List[float] = []  # wall
         self.observations: List[tuple] = []  # (wall, camera, step, source)
@@ -261,9 +263,14 @@ class Watcher:
         with self.lock:
             self.fused.append((time.monotonic(), msg.step))
 
-    def _action(self, msg):
+    def _action(self, msg, info):
+        now, real = time.monotonic(), time.time_ns()
+        # DDS's source timestamp (the writer's system clock at publication) on this process's
+        # monotonic axis; without one (an RMW that gives none), the arrival
+        src = info.get('source_timestamp') if isinstance(info, dict) else None
+        published = now - max(0, real - src) / 1e9 if src else now
         with self.lock:
-            self.actions.append((time.monotonic(), msg.camera_id, msg.step, msg.orientation))
+            self.actions.append((now, msg.camera_id, msg.step, msg.orientation, published))
 
     def _forecast(self, msg):
         with self.lock:
