@@ -12,6 +12,7 @@ tensor. Medians.
 import argparse
 import json
 from pathlib import Path
+import runpy
 import statistics
 import sys
 import time
@@ -21,7 +22,6 @@ import torch.nn.functional as F
 from torch.utils.flop_counter import FlopCounterMode
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT / 'scripts'))
 
 
 def median_s(fn, n):
@@ -43,8 +43,10 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     ap.add_argument('--out', type=Path, default=ROOT / 'runs/bench/floor.json')
     a = ap.parse_args()
-    from bench_predictor import grid_link_adjacency
-    from bench_training import adjacency
+    # the same graphs as the latency and training benchmarks (their helpers, not run as mains)
+    grid_link_adjacency = runpy.run_path(str(ROOT / 'scripts/bench_predictor.py'))[
+        'grid_link_adjacency']
+    adjacency = runpy.run_path(str(ROOT / 'scripts/bench_training.py'))['adjacency']
     from ttcx_core.network import load_network
     from ttcx_predictor.stgp import Dropout, STGP
     rate = {}
