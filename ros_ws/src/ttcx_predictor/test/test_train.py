@@ -80,9 +80,38 @@ def test_the_absolute_error_can_be_trained_on_instead_of_the_squared_one(days, t
     hist, t = ck['trained']['history'], ck['trained']
     assert t['loss'] == 'mae' and 'best_val_mae' in t and 'val_mse' not in hist[0]
     assert hist[-1]['train_mae'] < hist[0]['train_mae']
-    with pytest.raises(ValueError, match="loss 'huber'"):
-        train(s, tmp_path / 'b.pt', epochs=1, progress=False, loss='huber')
+    with pytest.raises(ValueError, match="loss 'hinge'"):
+        train(s, tmp_path / 'b.pt', epochs=1, progress=False, loss='hinge')
     assert not (tmp_path / 'b.pt').exists()
+
+
+def test_the_huber_error_is_squared_below_its_delta_and_linear_above(days, tmp_path, capsys):
+    """--loss huber: half the square of an error below delta, delta * (|e| - delta / 2) above
+    (so the two pieces meet with the same slope); trained on, it says its delta; a delta of 0 is
+    refused with exit 2 and no checkpoint."""
+    from ttcx_predictor.train import batch_loss
+
+    class Echo(torch.nn.Module):
+        def forward(self, x, xt, y_in, yt):
+            return x[..., 0]
+    x = torch.tensor([[[[0.05, 1.0], [-3.0, 1.0]]]])
+    batch = (x, None, None, None, torch.zeros(1, 1, 2))
+    # 0.05 is below 0.1: 0.5 * 0.05²; 3 is above: 0.1 * (3 - 0.05)
+    expect = (0.5 * 0.05 ** 2 + 0.1 * 2.95) / 2
+    assert batch_loss(Echo(), batch, 'huber', 0.1)[0].item() == pytest.approx(expect)
+    # a delta above every error is half the squared error
+    half_mse = batch_loss(Echo(), batch, 'mse')[0].item() / 2
+    assert batch_loss(Echo(), batch, 'huber', 10.0)[0].item() == pytest.approx(half_mse)
+    s = load_sim_dataset(days).aggregate(5)
+    ck = train(s, tmp_path / 'h.pt', seed=3, epochs=3, patience=10, batch=8, horizon=3,
+               d_model=8, heads=2, layers=1, progress=False, loss='huber', huber_delta=0.2)
+    t = ck['trained']
+    assert t['loss'] == 'huber' and t['huber_delta'] == 0.2 and 'best_val_huber' in t
+    assert t['history'][-1]['train_huber'] < t['history'][0]['train_huber']
+    assert main(['--data', str(days), '--out', str(tmp_path / 'z.pt'), '--loss', 'huber',
+                 '--huber-delta', '0', '--epochs', '1', '--no-progress']) == 2
+    assert 'huber delta 0.0' in capsys.readouterr().err
+    assert not (tmp_path / 'z.pt').exists()
 
 
 def test_the_cli_refuses_a_folder_without_days(tmp_path, capsys):

@@ -113,30 +113,44 @@ def make_batch(x, y, xt, yt, series: Series, rng: np.random.Generator, masked: b
             t(np.isfinite(sy).astype(np.float64)))
 
 
-LOSSES = ('mse', 'mae')
+LOSSES = ('mse', 'mae', 'huber')
+HUBER_DELTA = 0.1  # on the normalised [-1, 1] scale: the error where the square turns linear
 
 
-def _error(diff: torch.Tensor, loss: str) -> torch.Tensor:
-    return diff.square() if loss == 'mse' else diff.abs()
+def _error(diff: torch.Tensor, loss: str, delta: float = HUBER_DELTA) -> torch.Tensor:
+    if loss == 'mse':
+        return diff.square()
+    if loss == 'mae':
+        return diff.abs()
+    a = diff.abs()  # Huber: half the square below delta, linear above (continuous slope)
+    return torch.where(a < delta, 0.5 * diff.square(), delta * (a - 0.5 * delta))
 
 
-def batch_loss(model, batch, loss: str = 'mse') -> Tuple[torch.Tensor, float]:
-    """The mean squared (``loss`` 'mse') or absolute ('mae') error of the volumes, plus with the
-    speed head that of the speeds over the cells whose speed is known (no vehicle, no speed:
-    masked out). :return: (loss, speed part)"""
+def check_loss(loss: str, delta: float = HUBER_DELTA):
     if loss not in LOSSES:
         raise ValueError(f'loss {loss!r}: one of {", ".join(LOSSES)}')
+    if loss == 'huber' and not delta > 0:
+        raise ValueError(f'huber delta {delta}: must be > 0')
+
+
+def batch_loss(model, batch, loss: str = 'mse',
+               delta: float = HUBER_DELTA) -> Tuple[torch.Tensor, float]:
+    """The mean squared (``loss`` 'mse'), absolute ('mae') or Huber ('huber', turning linear at
+    ``delta``) error of the volumes, plus with the speed head that of the speeds over the cells
+    whose speed is known (no vehicle, no speed: masked out). :return: (loss, speed part)"""
+    check_loss(loss, delta)
     out = model(*batch[:4])
     if len(batch) == 5:
-        return torch.mean(_error(out - batch[4], loss)), 0.0
-    vol = torch.mean(_error(out[..., 0] - batch[4], loss))
+        return torch.mean(_error(out - batch[4], loss, delta)), 0.0
+    vol = torch.mean(_error(out[..., 0] - batch[4], loss, delta))
     known = batch[6]
-    sp = torch.sum(known * _error(out[..., 1] - batch[5], loss)) / known.sum().clamp(min=1.0)
+    sp = torch.sum(known * _error(out[..., 1] - batch[5], loss, delta)) / \
+        known.sum().clamp(min=1.0)
     return vol + sp, float(sp.detach())
 
 
 def evaluate(model, data, series, rng, batch: int, inputs: Optional[Dict] = None,
-             speed=None, loss: str = 'mse') -> float:
+             speed=None, loss: str = 'mse', delta: float = HUBER_DELTA) -> float:
     model.eval()
     x, y, xt, yt = data
     losses = []
@@ -145,7 +159,7 @@ def evaluate(model, data, series, rng, batch: int, inputs: Optional[Dict] = None
             sl = slice(i, i + batch)
             b = make_batch(x[sl], y[sl], xt[sl], yt[sl], series, rng, inputs=inputs,
                            speed=None if speed is None else (speed[0][sl], speed[1][sl]))
-            losses.append(batch_loss(model, b, loss)[0].item() * len(b[0]))
+            losses.append(batch_loss(model, b, loss, delta)[0].item() * len(b[0]))
     return sum(losses) / len(x)
 
 
@@ -155,7 +169,8 @@ def train(series: Series, out: Path, epochs: int = 30, patience: int = 5, batch:
           source: str = '', split=(6, 2, 2), directions: int = 1,
           spatial_attention: bool = False, inputs: Optional[Dict] = None,
           speed_head: bool = False, series_split: Optional[Tuple[float, ...]] = None,
-          max_minutes: Optional[float] = None, loss: str = 'mse') -> Dict:
+          max_minutes: Optional[float] = None, loss: str = 'mse',
+          huber_delta: float = HUBER_DELTA) -> Dict:
     """Train STGP on ``series`` and write the checkpoint ``out``. ``inputs``: how the inputs are
     made, stored in the checkpoint for the live forecaster: ``fused`` (feed the fused state, not
     zeros, where unobserved) and ``minutes_per_step`` (masks drawn per control step).
@@ -166,11 +181,11 @@ def train(series: Series, out: Path, epochs: int = 30, patience: int = 5, batch:
     protocol; ``data.split_series``), stored in the checkpoint for ``evaluate``.
     ``max_minutes``: stop after the first epoch that ends past this wall-clock budget (the best
     epoch's weights are kept and the checkpoint says ``stopped: time budget``). ``loss``:
-    'mse' (the default) or 'mae', the error trained on and early-stopped on; the history's
-    keys name it (``train_mse`` / ``val_mse``, or ``train_mae`` / ``val_mae``)."""
+    'mse' (the default), 'mae' or 'huber' (square below ``huber_delta``, linear above), the
+    error trained on and early-stopped on; the history's keys name it (``train_mse`` /
+    ``val_mse``, ``train_mae`` / ``val_mae``, ``train_huber`` / ``val_huber``)."""
     inputs = {'fused': False, 'minutes_per_step': 1, **(inputs or {})}
-    if loss not in LOSSES:
-        raise ValueError(f'loss {loss!r}: one of {", ".join(LOSSES)}')
+    check_loss(loss, huber_delta)
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
     split_info = None
@@ -216,14 +231,14 @@ def train(series: Series, out: Path, epochs: int = 30, patience: int = 5, batch:
             idx = order[i:i + batch]
             b = make_batch(*(a[idx] for a in train_data), series, rng, inputs=inputs,
                            speed=None if train_sp is None else tuple(a[idx] for a in train_sp))
-            err, sp = batch_loss(model, b, loss)
+            err, sp = batch_loss(model, b, loss, huber_delta)
             opt.zero_grad()
             err.backward()
             opt.step()
             total += err.item() * len(idx)
             total_sp += sp * len(idx)
         val = evaluate(model, val_data, series, np.random.default_rng(seed + 1), batch, inputs,
-                       val_sp, loss)
+                       val_sp, loss, huber_delta)
         history.append({'epoch': epoch + 1, f'train_{loss}': total / len(order),
                         f'val_{loss}': val, 'epoch_s': time.monotonic() - te})
         if speed_head:
@@ -253,6 +268,7 @@ def train(series: Series, out: Path, epochs: int = 30, patience: int = 5, batch:
             'orientations': series.orientations, 'inputs': inputs,
             'trained': {'seed': seed, 'epochs': len(history), f'best_val_{loss}': best,
                         'loss': loss,
+                        **({'huber_delta': huber_delta} if loss == 'huber' else {}),
                         'history': history, 'days': {'train': tr_days, 'val': va_days,
                                                      'test': te_days},
                         'source': source, 'wall_s': time.monotonic() - t0,
@@ -376,8 +392,11 @@ def main(argv=None, tune_malloc: bool = False) -> int:
     ap.add_argument('--max-minutes', type=float,
                     help='wall-clock budget: stop after the epoch that ends past it')
     ap.add_argument('--loss', default='mse', choices=LOSSES,
-                    help='error trained and early-stopped on: mse (default) or mae (what '
-                         'DCRNN and Graph WaveNet train on)')
+                    help='error trained and early-stopped on: mse (default), mae (what '
+                         'DCRNN and Graph WaveNet train on) or huber (between the two)')
+    ap.add_argument('--huber-delta', type=float, default=HUBER_DELTA,
+                    help='--loss huber: the error, on the [-1, 1] scale the data are trained '
+                         f'on, above which it counts linearly (default {HUBER_DELTA})')
     ap.add_argument('--threads', type=int, default=0, help='torch threads (0: torch default)')
     ap.add_argument('--no-progress', action='store_true')
     ap.add_argument('--default-malloc', action='store_true',
@@ -422,7 +441,7 @@ def main(argv=None, tune_malloc: bool = False) -> int:
                      a.d_model, a.heads, a.layers, a.max_windows, not a.no_progress,
                      str(a.data or a.table or a.matrix or a.npz), split, a.directions,
                      a.spatial_attention, inputs, a.speed_head, series_split, a.max_minutes,
-                     a.loss)
+                     a.loss, a.huber_delta)
     except ValueError as e:
         print(f'train: {e}', file=sys.stderr)
         return 2

@@ -140,3 +140,56 @@ def test_a_twin_resumed_from_its_snapshot_repeats_the_steps_up_to_the_next_deman
     r = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                        timeout=300)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+
+
+class _ScriptedSumo:
+    """A stand-in for libsumo that returns scripted vehicle ids on one edge, one tuple a second
+    (SUMO gives the ids of the vehicles on an edge in lane order, which changes as they pass)."""
+
+    def __init__(self, edge, seconds):
+        self.seconds, self.t = list(seconds), 0.0
+        sumo = self
+
+        class Simulation:
+            def getTime(self):
+                return sumo.t
+
+            def getMinExpectedNumber(self):
+                return 0
+
+            def __getattr__(self, name):  # the per-second counters: nothing teleports, arrives
+                return lambda: 0
+
+        class Edge:
+            def getAllSubscriptionResults(self):
+                ids = sumo.seconds.pop(0)
+                return {edge: {0x12: ids, 0x11: 10.0 if ids else -1.0}}
+
+        self.simulation, self.edge = Simulation(), Edge()
+
+    def simulationStep(self):
+        self.t += 1.0
+
+
+def test_a_vehicle_enters_once_however_sumo_orders_the_ids_and_again_after_it_left():
+    """Entries are the ids new on an edge since the last second: the same vehicles in another
+    order are no entry; one that left and came back is; after a snapshot (the order unknown)
+    the ids are compared as sets."""
+    sim = SumoSim(NET, SimConfig(step_s=6.0))
+    edge = sim.edges[0]
+    sim.sumo = _ScriptedSumo(edge, [('a', 'b'), ('b', 'a'), ('b', 'a', 'c'), (), ('c',), ('c',)])
+    sim.started = True
+    m = sim.advance()
+    assert m.entered[:, 0].tolist() == [2, 0, 1, 0, 1, 0]
+    assert m.entered[:, 1:].sum() == 0
+    assert m.volumes[0] == 4 * 3600 / 6.0
+    # presence-weighted speed: 2 + 2 + 3 + 0 + 1 + 1 vehicle-seconds at 10 m/s
+    assert m.speeds[0] == pytest.approx(10.0) and np.isnan(m.speeds[1])
+    state = sim.state_dict()
+    resumed = SumoSim(NET, SimConfig(step_s=2.0),
+                      sumo=_ScriptedSumo(edge, [('c', 'd'), ('d', 'c')]))
+    resumed.started = True
+    resumed._restore(state)
+    assert resumed.advance().entered[:, 0].tolist() == [1, 0]
+    sim.close()
+    resumed.close()

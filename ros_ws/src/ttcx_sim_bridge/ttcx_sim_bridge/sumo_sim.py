@@ -113,6 +113,8 @@ class SumoSim:
         self.step = 0
         self.started = False
         self._prev_ids: List[frozenset] = [frozenset()] * len(self.edges)
+        # the same as SUMO gave them (a tuple), None when unknown (after a snapshot)
+        self._prev_seen: List[Optional[tuple]] = [()] * len(self.edges)
         self.total_teleports = 0
         self.total_arrived = 0
         self.diverted = 0  # vehicles sent to another exit by a closure
@@ -209,6 +211,7 @@ class SumoSim:
     def _restore(self, state: Dict):
         self.step = int(state['step'])
         self._prev_ids = [frozenset(ids) for ids in state['prev_ids']]
+        self._prev_seen = [None] * len(self.edges)  # unknown order: compare as sets first
         for k in _COUNTERS:
             setattr(self, k, int(state[k]))
         self.closed = {k: set(v) for k, v in state['closed'].items()}
@@ -252,11 +255,16 @@ class SumoSim:
         c = self.config
         n_sub = int(round(c.step_s / c.sim_step_s))
         n = len(self.edges)
-        entered = np.zeros((n_sub, n))
-        speed_sum = np.zeros(n)
-        presence = np.zeros(n)
+        # plain Python lists in the 1-s loop: it runs 60 times a step on the decision path of a
+        # lockstep graph, and numpy's per-element indexing cost more than the arithmetic
+        rows = []
+        speed_sum = [0.0] * n
+        presence = [0] * n
+        prev, seen = self._prev_ids, self._prev_seen
+        edges = list(enumerate(self.edges))
         teleports = 0
         sim = self.sumo.simulation
+        get_results = self.sumo.edge.getAllSubscriptionResults
         for k in range(n_sub):
             try:
                 self.sumo.simulationStep()
@@ -270,17 +278,23 @@ class SumoSim:
             self.total_arrived += sim.getArrivedNumber()
             self.total_loaded += sim.getLoadedNumber()
             self.total_departed += sim.getDepartedNumber()
-            res = self.sumo.edge.getAllSubscriptionResults()
-            for i, e in enumerate(self.edges):
+            res = get_results()
+            row = [0] * n
+            for i, e in edges:
                 r = res.get(e)
                 if not r:
                     continue
-                ids = frozenset(r[_VAR_IDS])
-                entered[k, i] = len(ids - self._prev_ids[i])
-                self._prev_ids[i] = ids
+                ids = r[_VAR_IDS]
+                if ids != seen[i]:  # the same vehicles in the same order: nobody entered
+                    now = frozenset(ids)
+                    row[i] = len(now - prev[i])
+                    prev[i], seen[i] = now, ids
                 if ids:
                     speed_sum[i] += r[_VAR_SPEED] * len(ids)
                     presence[i] += len(ids)
+            rows.append(row)
+        entered = np.array(rows, dtype=float).reshape(n_sub, n)
+        speed_sum, presence = np.array(speed_sum), np.array(presence, dtype=float)
         self.total_teleports += teleports
         volumes = entered.sum(axis=0) * 3600.0 / c.step_s
         with np.errstate(invalid='ignore', divide='ignore'):
