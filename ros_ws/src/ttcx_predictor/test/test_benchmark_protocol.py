@@ -3,6 +3,8 @@
 "HA" (the rolled mean of the input window) and its convention of scoring all steps up to a
 horizon together; bad input is refused by name."""
 
+import json
+
 import numpy as np
 import pytest
 
@@ -123,3 +125,40 @@ def test_train_and_evaluate_with_t_gcn_s_protocol(tmp_path, capsys):
     with pytest.raises(SystemExit) as e:
         evaluate.main(data + ['--model', str(tmp_path / 'm.pt'), '--horizons', '15,-5'])
     assert e.value.code == 2
+
+
+def test_evaluate_scores_the_validation_piece_when_asked_and_never_the_test_one(tmp_path, capsys):
+    v = write_days(tmp_path, days=2)
+    data = ['--matrix', str(tmp_path / 'v.csv'), '--adjacency', str(tmp_path / 'a.csv')]
+    assert train.main(data + ['--out', str(tmp_path / 'm.pt'), '--split-series', '0.6,0.2,0.2',
+                              '--no-input-masks', '--horizon', '3', '--d-model', '8', '--heads',
+                              '2', '--layers', '1', '--epochs', '1', '--max-windows', '16',
+                              '--no-progress']) == 0
+    series = load_matrix_csv(tmp_path / 'v.csv', tmp_path / 'a.csv')
+    (a, b), (c, d) = series_split_steps(series, (0.6, 0.2, 0.2))[1:]
+    k = 3
+    scored = {}
+    for split, (lo, hi) in (('validation', (a, b)), ('test', (c, d))):
+        res = evaluate.run(series, tmp_path / 'm.pt', tmp_path / split, mape_min=1.0,
+                           horizons=(5, 15), fully_observed_only=True, split=split)
+        info = json.loads((tmp_path / split / 'eval.json').read_text())['info']
+        assert info['split'] == split and info['windows'] == (hi - lo) - 2 * k + 1
+        assert f'{info["windows"]} {split} windows' in (tmp_path / split / 'eval.md').read_text()
+        # persistence, by hand on that piece of the joined series: the last input step
+        # forecasts step h of every window
+        piece = v[lo:hi]
+        last = piece[k - 1:len(piece) - k]
+        for h, j in ((5, 1), (15, 3)):
+            want = np.abs(piece[k - 1 + j:len(piece) - k + j] - last).mean()
+            got = res['fully observed']['persistence'][h]['mae']
+            assert got == pytest.approx(want, rel=1e-3, abs=2e-3)
+        scored[split] = res['fully observed']['stgp'][15]['mae']
+    assert scored['validation'] != scored['test']
+    assert evaluate.main(data + ['--model', str(tmp_path / 'm.pt'), '--split', 'validation',
+                                 '--out', str(tmp_path / 'cli'), '--mape-min', '1']) == 0
+    assert 'validation windows' in capsys.readouterr().out
+    with pytest.raises(SystemExit) as e:
+        evaluate.main(data + ['--model', str(tmp_path / 'm.pt'), '--split', 'val'])
+    assert e.value.code == 2
+    with pytest.raises(ValueError, match='one of test, validation'):
+        evaluate.run(series, tmp_path / 'm.pt', tmp_path / 'x', split='train')

@@ -2,6 +2,8 @@
 long table) feed the same training and evaluation, and refuse bad input naming row, cell or
 file; evaluate takes the same data options as train."""
 
+import json
+
 import numpy as np
 import pytest
 
@@ -113,6 +115,14 @@ def test_train_and_evaluate_take_the_same_data_options(tmp_path, capsys):
                                  '--horizons', '5,15']) == 0
     res = (tmp_path / 'ev' / 'eval.md').read_text()
     assert '| stgp |' in res and '| historical average |' in res
+    # the day split's validation day instead of its test day, when asked
+    ck = train.read_checkpoint(tmp_path / 'm.pt')['trained']['days']
+    assert evaluate.main(data + ['--model', str(tmp_path / 'm.pt'), '--out',
+                                 str(tmp_path / 'va'), '--mape-min', '1', '--split',
+                                 'validation']) == 0
+    info = [json.loads((tmp_path / f / 'eval.json').read_text())['info'] for f in ('ev', 'va')]
+    assert [i['test_days'] for i in info] == [ck['test'], ck['val']] and ck['test'] != ck['val']
+    assert [i['split'] for i in info] == ['test', 'validation']
     # another network's data are refused with exit 2 and a message
     write_matrix(tmp_path / 'o.csv', day_values(5, 4), ['x1', 'x2', 'x3', 'x4'])
     (tmp_path / 'b.csv').write_text('x1,x2\n')

@@ -38,6 +38,7 @@ from .data import Normalizer, persistence_fill, Series, split_series
 from .train import build_speed_windows, build_windows, load_checkpoint, speed_inputs
 
 HORIZONS_MIN = (5, 15, 30, 60)
+SPLITS = ('test', 'validation')
 
 
 class LinkMLP(nn.Module):
@@ -143,7 +144,7 @@ def score(preds: Dict[str, np.ndarray], truth: np.ndarray, horizons, step_min: f
 
 def run(data, model_path: Path, out: Path, seed: int = 0, mape_min: float = 50.0,
         horizons=HORIZONS_MIN, days: Optional[Dict] = None, pooled: bool = False,
-        fully_observed_only: bool = False) -> Dict:
+        fully_observed_only: bool = False, split: str = 'test') -> Dict:
     """:param data: a folder of simulated days, or a loaded ``Series`` (any reader in
     ``data.py``), at any step the checkpoint's step is a multiple of; ``days``: {'train': [...],
     'test': [...]} instead of the checkpoint's own split (to compare checkpoints trained on
@@ -151,7 +152,12 @@ def run(data, model_path: Path, out: Path, seed: int = 0, mape_min: float = 50.0
     (``train --split-series``) is scored on the same test piece of the series, its historical
     average by time of day over the training piece. ``pooled``: also score every setting
     with T-GCN's convention (all steps up to each horizon together; keys ``<setting>, steps
-    1..h pooled``). ``fully_observed_only``: skip the camera-masked settings."""
+    1..h pooled``). ``fully_observed_only``: skip the camera-masked settings. ``split``:
+    'test' (the default), or 'validation' to score the checkpoint's own validation days or
+    piece instead (what early stopping saw, never the test data: to choose between
+    checkpoints, e.g. a loss's parameter, without looking at the test split)."""
+    if split not in SPLITS:
+        raise ValueError(f'split {split!r}: one of {", ".join(SPLITS)}')
     model, ckpt = load_checkpoint(model_path)
     series = data if isinstance(data, Series) else load_sim_dataset(data)
     series = series.aggregate(int(round(ckpt['step_min'])))
@@ -163,31 +169,37 @@ def run(data, model_path: Path, out: Path, seed: int = 0, mape_min: float = 50.0
                          f'{ckpt["step_min"]}')
     norm = Normalizer.from_dict(ckpt['norm'])
     k = model.horizon
-    split = ckpt['trained'].get('series_split')
-    if split:  # T-GCN-style: pieces of the joined series, HA per 5-minute slot of the day
+    series_split = ckpt['trained'].get('series_split')
+    if series_split:  # T-GCN-style: pieces of the joined series, HA per 5-minute slot of the day
         total = series.volumes.shape[0] * series.volumes.shape[1]
-        if total != split.get('total_steps'):
+        if total != series_split.get('total_steps'):
             raise ValueError(f'{model_path} was trained on a series of '
-                             f'{split.get("total_steps")} steps split by fraction; these data '
-                             f'have {total}')
+                             f'{series_split.get("total_steps")} steps split by fraction; '
+                             f'these data have {total}')
         full = series
-        tr_piece, _, te_piece = split_series(series, split['fractions'])
+        tr_piece, va_piece, te_piece = split_series(series, series_split['fractions'])
+        scored = 1 if split == 'validation' else 2  # which piece's windows are scored
+        te_piece = va_piece if scored == 1 else te_piece
         series, days, test_days = te_piece, {'train': [0], 'test': [0]}, [0]
         test = build_windows(te_piece, [0], norm, k)
         train_data = build_windows(tr_piece, [0], norm, k)
         per_day = full.volumes.shape[1]
-        t0 = split['steps'][0][0]
+        t0 = series_split['steps'][0][0]
         slot_of = (t0 + np.arange(tr_piece.volumes.shape[1])) % per_day
         hist = np.stack([tr_piece.volumes[0, slot_of == s].mean(axis=0)
                          for s in range(per_day)])  # [slots of the day, links]
-        c0 = split['steps'][2][0]
+        c0 = series_split['steps'][scored][0]
         starts = [(c0 + t) % per_day for t in range(k, te_piece.volumes.shape[1] - k + 1)]
         hist = np.concatenate([hist, hist[:k]])  # a window may run past midnight
         train_mean = tr_piece.volumes[0].mean(axis=0)
     else:
         days = days or ckpt['trained']['days']
-        test_days = [d for d in days['test'] if d < series.volumes.shape[0]] or \
-            list(range(series.volumes.shape[0]))
+        key = 'val' if split == 'validation' else 'test'
+        test_days = [d for d in days.get(key, []) if d < series.volumes.shape[0]]
+        if not test_days and split == 'validation':  # no fallback to other days here
+            raise ValueError(f'{model_path}: its validation days {days.get(key, [])} are not '
+                             f'in these data ({series.volumes.shape[0]} days)')
+        test_days = test_days or list(range(series.volumes.shape[0]))
         test = build_windows(series, test_days, norm, k)
         train_data = build_windows(series, days['train'], norm, k)
         # historical average by time of day over the training days
@@ -270,7 +282,8 @@ def run(data, model_path: Path, out: Path, seed: int = 0, mape_min: float = 50.0
                                       truth_u[:, int(h / step_min) - 1], mmin)
                            for h in horizons if 1 <= int(h / step_min) <= k}
                     for name, p in sp_preds.items()}
-    write(out, results, {'test_days': test_days, 'windows': len(x), 'model': str(model_path)})
+    write(out, results, {'test_days': test_days, 'windows': len(x), 'model': str(model_path),
+                         'split': split})
     return results
 
 
@@ -304,8 +317,8 @@ def write(out: Path, results: Dict, info: Dict):
         w = csv.DictWriter(f, fieldnames=list(rows[0]))
         w.writeheader()
         w.writerows(rows)
-    lines = [f'# STGP vs baselines ({info["windows"]} test windows, days {info["test_days"]})',
-             '']
+    lines = [f'# STGP vs baselines ({info["windows"]} {info.get("split", "test")} windows, '
+             f'days {info["test_days"]})', '']
     for setting, models in results.items():
         hs = list(next(iter(models.values())))
         lines += [f'## {setting}', '', '| model | ' + ' | '.join(
@@ -346,7 +359,8 @@ def write(out: Path, results: Dict, info: Dict):
 
 def main(argv=None, tune_malloc: bool = False) -> int:
     """The command line; ``tune_malloc`` as for ``train.main`` (run as a program)."""
-    ap = argparse.ArgumentParser(description='STGP vs baselines on the test days.')
+    ap = argparse.ArgumentParser(
+        description='STGP vs baselines on the test days (or the validation days).')
     add_data_arguments(ap)
     ap.add_argument('--model', type=Path, required=True)
     ap.add_argument('--out', type=Path, default=Path('runs/eval'))
@@ -359,6 +373,9 @@ def main(argv=None, tune_malloc: bool = False) -> int:
                     help="also score all steps up to each horizon together (T-GCN's metrics)")
     ap.add_argument('--fully-observed-only', action='store_true',
                     help='skip the camera-masked settings (loop detectors see every sensor)')
+    ap.add_argument('--split', choices=SPLITS, default='test',
+                    help="the split scored: test (default), or the checkpoint's validation "
+                         'days or piece (to choose between checkpoints without the test data)')
     ap.add_argument('--threads', type=int, default=0, help='torch threads (0: torch default)')
     ap.add_argument('--default-malloc', action='store_true',
                     help="leave glibc's malloc as it is (default: every block from the heap)")
@@ -377,7 +394,7 @@ def main(argv=None, tune_malloc: bool = False) -> int:
     try:
         series = load_from_arguments(a)
         res = run(series, a.model, a.out, a.seed, a.mape_min, horizons, pooled=a.pooled,
-                  fully_observed_only=a.fully_observed_only)
+                  fully_observed_only=a.fully_observed_only, split=a.split)
     except (FileNotFoundError, ValueError) as e:
         print(f'evaluate: {e}', file=sys.stderr)
         return 2

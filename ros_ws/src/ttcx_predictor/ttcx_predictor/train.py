@@ -122,8 +122,9 @@ def _error(diff: torch.Tensor, loss: str, delta: float = HUBER_DELTA) -> torch.T
         return diff.square()
     if loss == 'mae':
         return diff.abs()
-    a = diff.abs()  # Huber: half the square below delta, linear above (continuous slope)
-    return torch.where(a < delta, 0.5 * diff.square(), delta * (a - 0.5 * delta))
+    # Huber: half the square below delta, linear above (continuous slope): torch's own
+    return torch.nn.functional.huber_loss(diff, torch.zeros_like(diff), reduction='none',
+                                          delta=delta)
 
 
 def check_loss(loss: str, delta: float = HUBER_DELTA):
