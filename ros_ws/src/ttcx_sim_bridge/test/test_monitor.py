@@ -1,11 +1,13 @@
 """Run summary metrics follow the paper's Eq. obs-maemape / fu-maemape; the plot is written."""
 
 import json
+import struct
+import zlib
 
 import numpy as np
 import pytest
 
-from ttcx_sim_bridge.monitor import RunSummary
+from ttcx_sim_bridge.monitor import _read_frames, FRAME_HEAD, HEAD_SIZE, RunSummary
 
 
 def test_hourly_metrics_are_the_papers_l1_ratios(tmp_path):
@@ -55,8 +57,60 @@ def test_a_respawned_monitor_resumes_only_its_own_runs_state(tmp_path):
     other = RunSummary(link_ids=['a'], step_s=60.0)
     assert other.load_state(path, 'run-1') == 'written for another network'
     path.write_bytes(b'garbage')
-    assert fresh.load_state(path, 'run-1').startswith('unreadable')
+    assert fresh.load_state(path, 'run-1') == 'not a ttcx-monitor-state/2 file'
     assert fresh.load_state(tmp_path / 'none.pkl', 'run-1') == 'no saved state'
+
+
+def test_the_checkpoint_is_a_journal_each_save_appends_what_came_since(tmp_path):
+    def add(s, steps):
+        for step in steps:
+            s.add_truth(step, [step, 1.0], time_s=60.0 * (step + 1), travel_times=[9.0, 9.0])
+            s.add_fused(step, [step, 0.0], [True, False], [8.0, 8.0])
+            s.add_orientation('1', step, step % 3)
+            s.add_forecast(step, [step, 2.0])
+
+    path = tmp_path / 'monitor_state.pkl'
+    s = RunSummary(link_ids=['a', 'b'], step_s=60.0)
+    add(s, range(20))
+    s.save_state(path, 'run-1')
+    first = path.stat().st_size
+    for block in range(1, 4):
+        add(s, range(20 * block, 20 * (block + 1)))
+        s.save_state(path, 'run-1')
+    # each save appended a frame about as big as the first: what was added, not everything
+    assert path.stat().st_size < 4.4 * first
+    back = RunSummary(link_ids=['a', 'b'], step_s=60.0)
+    assert back.load_state(path, 'run-1') == ''
+    for k in ('truth', 'fused', 'observed', 'truth_tt', 'fused_tt', 'forecasts'):
+        assert sorted(getattr(back, k)) == list(range(80)), k
+        assert all(np.array_equal(getattr(back, k)[t], getattr(s, k)[t]) for t in range(80))
+    assert back.orientations == s.orientations and back.start_s == s.start_s == 0.0
+    # a kill in the middle of an append: the cut frame is dropped, and cut off by the next save
+    whole = path.read_bytes()
+    frames, end = _read_frames(whole)
+    assert end == len(whole) and len(frames) == 5  # the header and four saves
+    last = whole[end - HEAD_SIZE - len(frames[-1]):]
+    path.write_bytes(whole + last[:len(last) // 2])
+    cut = RunSummary(link_ids=['a', 'b'], step_s=60.0)
+    assert cut.load_state(path, 'run-1') == '' and sorted(cut.truth) == list(range(80))
+    add(cut, [80])
+    cut.save_state(path, 'run-1')
+    again = RunSummary(link_ids=['a', 'b'], step_s=60.0)
+    assert again.load_state(path, 'run-1') == '' and sorted(again.truth) == list(range(81))
+    # a state of another run is not appended to: the first save starts the file anew
+    other = RunSummary(link_ids=['a', 'b'], step_s=60.0)
+    add(other, [0])
+    assert 'another run' in other.load_state(path, 'run-2')
+    other.save_state(path, 'run-2')
+    assert 'another run' in RunSummary(link_ids=['a', 'b'], step_s=60.0).load_state(path, 'run-1')
+    last = RunSummary(link_ids=['a', 'b'], step_s=60.0)
+    assert last.load_state(path, 'run-2') == '' and sorted(last.truth) == [0]
+    # whole frames that do not unpickle: unreadable, nothing merged
+    raw = path.read_bytes()
+    size = struct.unpack_from(FRAME_HEAD, raw)[0] + HEAD_SIZE
+    path.write_bytes(raw[:size] + struct.pack(FRAME_HEAD, 4, zlib.crc32(b'nope')) + b'nope')
+    bad = RunSummary(link_ids=['a', 'b'], step_s=60.0)
+    assert bad.load_state(path, 'run-2').startswith('unreadable') and not bad.truth
 
 
 def test_fusion_error_on_five_minute_means_averages_the_minute_noise_out():

@@ -15,14 +15,32 @@ import json
 import os
 from pathlib import Path
 import pickle
-from typing import Dict, List, Optional, Sequence
+import struct
+from typing import Dict, List, Optional, Sequence, Tuple
+import zlib
 
 import numpy as np
 from ttcx_core.metrics import hourly_rows
 
-STATE_FORMAT = 'ttcx-monitor-state/1'
+STATE_FORMAT = 'ttcx-monitor-state/2'
+FRAME_HEAD = '<II'  # a journal frame: payload length, CRC-32, then the payload
+HEAD_SIZE = struct.calcsize(FRAME_HEAD)
 STATE_FIELDS = ('truth', 'fused', 'observed', 'orientations', 'truth_tt', 'fused_tt',
                 'forecasts')
+
+
+def _read_frames(raw: bytes) -> Tuple[List[bytes], int]:
+    """The whole frames of a journal, in order, and the offset after the last of them (a
+    frame cut short, or anything after it, is left out)."""
+    frames, at = [], 0
+    while at + HEAD_SIZE <= len(raw):
+        size, crc = struct.unpack_from(FRAME_HEAD, raw, at)
+        blob = raw[at + HEAD_SIZE:at + HEAD_SIZE + size]
+        if not size or len(blob) != size or zlib.crc32(blob) != crc:
+            break  # no frame is empty (zeros after a crash are no frame either)
+        frames.append(blob)
+        at += HEAD_SIZE + size
+    return frames, at
 
 
 @dataclass
@@ -37,23 +55,33 @@ class RunSummary:
     truth_tt: Dict[int, np.ndarray] = field(default_factory=dict)  # step -> [links] s
     fused_tt: Dict[int, np.ndarray] = field(default_factory=dict)
     forecasts: Dict[int, np.ndarray] = field(default_factory=dict)  # step made -> [links] next
+    # the checkpoint journal: what was added since the last save, the file and its good end
+    _dirty: Dict[str, set] = field(default_factory=dict, repr=False)
+    _journal: Optional[Path] = field(default=None, repr=False)
+    _journal_end: int = field(default=0, repr=False)
 
     def add_truth(self, step: int, volumes, time_s: float, travel_times=None):
         self.truth[step] = np.asarray(volumes, dtype=np.float64)
+        self._mark('truth', step)
         if travel_times is not None:
             self.truth_tt[step] = np.asarray(travel_times, dtype=np.float64)
+            self._mark('truth_tt', step)
         if self.start_s is None or step == 0:
             self.start_s = time_s - (step + 1) * self.step_s
 
     def add_fused(self, step: int, volumes, observed_mask, travel_times=None):
         self.fused[step] = np.asarray(volumes, dtype=np.float64)
         self.observed[step] = np.asarray(observed_mask, dtype=bool)
+        self._mark('fused', step)
+        self._mark('observed', step)
         if travel_times is not None:
             self.fused_tt[step] = np.asarray(travel_times, dtype=np.float64)
+            self._mark('fused_tt', step)
 
     def add_forecast(self, step: int, next_volumes):
         """The first step of the forecast made at ``step`` (used by the fusion after it)."""
         self.forecasts[step] = np.asarray(next_volumes, dtype=np.float64)
+        self._mark('forecasts', step)
 
     def predicted(self, step: int) -> np.ndarray:
         """s_hat_t: the latest forecast made before ``step`` (NaN before the first)."""
@@ -80,49 +108,109 @@ class RunSummary:
             out[f'orientation_{cam}'] = np.array([ks.get(t, -1) for t in steps], dtype=np.int64)
         return out
 
+    def _mark(self, name: str, key):
+        self._dirty.setdefault(name, set()).add(key)
+
+    def _frame(self, everything: bool) -> Dict:
+        """What a journal frame holds: every field (the first frame) or only what was added
+        since the last save (``_dirty``)."""
+        if everything:
+            return {k: dict(getattr(self, k)) if k != 'orientations' else
+                    {c: dict(ks) for c, ks in self.orientations.items()} for k in STATE_FIELDS}
+        out = {}
+        for k in STATE_FIELDS:
+            keys = self._dirty.get(k, ())
+            if k == 'orientations':
+                part = {}
+                for cam, step in keys:
+                    part.setdefault(cam, {})[step] = self.orientations[cam][step]
+            else:
+                mine = getattr(self, k)
+                part = {key: mine[key] for key in keys}
+            if part:
+                out[k] = part
+        return out
+
     def save_state(self, path: Path, run_id: str):
-        """Everything recorded so far, for a respawned monitor of the same run (atomic write)."""
-        data = {'format': STATE_FORMAT, 'run_id': run_id, 'link_ids': list(self.link_ids),
-                'step_s': self.step_s, 'start_s': self.start_s,
-                **{k: getattr(self, k) for k in STATE_FIELDS}}
+        """Everything recorded so far, for a respawned monitor of the same run. A journal: the
+        first save (or the first after a state of another run was refused) writes the whole
+        record to a new file (atomic rename), each later one appends only what was added since
+        (a frame with its length and CRC-32), so a save costs what it adds, not the whole day
+        again. A frame cut short by a kill is dropped when read, and cut off before the next
+        append."""
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(path.name + '.tmp')
-        with open(tmp, 'wb') as f:
-            pickle.dump(data, f, protocol=pickle.HIGHEST_PROTOCOL)
-        os.replace(tmp, path)
+        data = pickle.dumps({'start_s': self.start_s, **self._frame(self._journal != path)},
+                            protocol=pickle.HIGHEST_PROTOCOL)
+        frame = struct.pack(FRAME_HEAD, len(data), zlib.crc32(data)) + data
+        if self._journal != path:
+            head = json.dumps({'format': STATE_FORMAT, 'run_id': run_id,
+                               'link_ids': list(self.link_ids), 'step_s': self.step_s}).encode()
+            path.parent.mkdir(parents=True, exist_ok=True)
+            tmp = path.with_name(path.name + '.tmp')
+            with open(tmp, 'wb') as f:
+                f.write(struct.pack(FRAME_HEAD, len(head), zlib.crc32(head)) + head + frame)
+            os.replace(tmp, path)
+            self._journal, self._journal_end = path, len(head) + 2 * HEAD_SIZE + len(data)
+        else:
+            try:
+                with open(path, 'r+b') as f:
+                    f.truncate(self._journal_end)  # a frame cut short before: gone
+                    f.seek(self._journal_end)
+                    f.write(frame)
+            except OSError:
+                self._journal = None  # the next save writes the whole record again
+                raise
+            self._journal_end += len(frame)
+        self._dirty = {}
 
     def load_state(self, path: Path, run_id: str) -> str:
         """Merge what ``save_state`` left for this run and network into this summary (what is
-        already here wins). :return: '' or why nothing was loaded."""
+        already here wins; of the journal's frames, the later). Later saves append to that
+        file. :return: '' or why nothing was loaded."""
         path = Path(path)
         if not path.is_file():
             return 'no saved state'
         try:
-            with open(path, 'rb') as f:
-                data = pickle.load(f)
-            if not isinstance(data, dict) or data.get('format') != STATE_FORMAT:
+            raw = path.read_bytes()
+            frames, end = _read_frames(raw)
+            if not frames:
                 return f'not a {STATE_FORMAT} file'
-            if not run_id or data.get('run_id') != run_id:
-                return f'written by another run ({data.get("run_id")!r})'
-            if list(data['link_ids']) != list(self.link_ids) or data['step_s'] != self.step_s:
+            head = json.loads(frames[0])
+            if not isinstance(head, dict) or head.get('format') != STATE_FORMAT:
+                return f'not a {STATE_FORMAT} file'
+            if not run_id or head.get('run_id') != run_id:
+                return f'written by another run ({head.get("run_id")!r})'
+            if list(head['link_ids']) != list(self.link_ids) or head['step_s'] != self.step_s:
                 return 'written for another network'
-            for k in STATE_FIELDS:
-                mine = getattr(self, k)
-                if k == 'orientations':
-                    for cam, ks in data[k].items():
-                        mine[cam] = {**ks, **mine.get(cam, {})}
-                else:
-                    setattr(self, k, {**data[k], **mine})
-            if self.start_s is None:
-                self.start_s = data['start_s']
-        except (OSError, EOFError, pickle.UnpicklingError, KeyError, TypeError,
+            saved = {k: {} for k in STATE_FIELDS}
+            start_s = None
+            for blob in frames[1:]:
+                data = pickle.loads(blob)
+                start_s = data['start_s'] if data.get('start_s') is not None else start_s
+                for k in STATE_FIELDS:
+                    if k == 'orientations':
+                        for cam, ks in data.get(k, {}).items():
+                            saved[k].setdefault(cam, {}).update(ks)
+                    else:
+                        saved[k].update(data.get(k, {}))
+        except (OSError, EOFError, ValueError, pickle.UnpicklingError, KeyError, TypeError,
                 AttributeError) as e:
             return f'unreadable: {type(e).__name__}: {e}'
+        for k in STATE_FIELDS:
+            mine = getattr(self, k)
+            if k == 'orientations':
+                for cam, ks in saved[k].items():
+                    mine[cam] = {**ks, **mine.get(cam, {})}
+            else:
+                setattr(self, k, {**saved[k], **mine})
+        if self.start_s is None:
+            self.start_s = start_s
+        self._journal, self._journal_end = path, end  # what this monitor adds is appended
         return ''
 
     def add_orientation(self, camera_id: str, step: int, orientation: int):
         self.orientations.setdefault(camera_id, {})[step] = int(orientation)
+        self._mark('orientations', (camera_id, step))
 
     def steps(self) -> List[int]:
         return sorted(set(self.truth) & set(self.fused))
