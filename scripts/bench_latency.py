@@ -13,7 +13,7 @@ latency. Segments per step t (medians and p99 over the steps):
   the steps after which the predictor forecasts (``forecast``: (t + 1) % 5 == 0) and the others.
 
     ./ttcx run python scripts/bench_latency.py [--minutes 120] [--label base] [--graph G]
-        [-- LAUNCH OPTIONS]
+        [--no-probe] [-- LAUNCH OPTIONS]
 
 Prints one JSON line per run; appends it to runs/bench-latency.jsonl. Run several labels one
 after the other (same machine, same load) to compare.
@@ -112,12 +112,15 @@ def main(argv=None) -> int:
     ap.add_argument('--cameras', type=int, default=6)
     ap.add_argument('--graph', type=Path, default=None,
                     help="graph file (default: the checkout's graphs/flatbush.yaml)")
+    ap.add_argument('--no-probe', action='store_true',
+                    help="no probe node: only the bridge's own figures (the day, obs -> all "
+                         'tilts), without the load of a seventh reader of every message')
     ap.add_argument('launch', nargs=argparse.REMAINDER, help='-- then launcher options')
     a = ap.parse_args(argv)
     from ttcx_bringup.launcher import pick_domain
     domain = pick_domain()
     extra = [x for x in a.launch if x != '--']
-    probe = Probe(domain)
+    probe = None if a.no_probe else Probe(domain)
     with tempfile.TemporaryDirectory() as tmp:
         cmd = [sys.executable, str(a.root / 'scripts/ttcx_launch.py'),
                str(a.graph or a.root / 'graphs/flatbush.yaml'), '--domain-id', str(domain),
@@ -126,14 +129,16 @@ def main(argv=None) -> int:
         t0 = time.monotonic()
         r = subprocess.run(cmd, capture_output=True, text=True, timeout=3600)
         wall = time.monotonic() - t0
-    probe.close()
+    if probe is not None:
+        probe.close()
     m = re.search(r'done: (\d+) steps in ([\d.]+) s wall.*latency p50 ([\d.]+) ms, p95 ([\d.]+)'
                   r' ms, p99 ([\d.]+) ms', r.stdout)
     if r.returncode != 0 or not m:
         print(r.stdout[-4000:], file=sys.stderr)
         return 1
-    pred, ctrl, total = probe.segments(a.cameras)
-    out = {'label': a.label, 'options': extra, 'steps': int(m.group(1)),
+    pred, ctrl, total = probe.segments(a.cameras) if probe else ([], [], {})
+    out = {'label': a.label, 'options': extra, 'probe': probe is not None,
+           'steps': int(m.group(1)),
            'bridge_wall_s': float(m.group(2)), 'launch_wall_s': round(wall, 1),
            'obs_to_all_tilts_ms': {'p50': float(m.group(3)), 'p95': float(m.group(4)),
                                    'p99': float(m.group(5))},
