@@ -147,6 +147,11 @@ def test_a_saved_policy_resumes_exactly(net, tmp_path):
     assert persist.last_decision(tmp_path / 'p.json', meta)['orientation'] == got[-1]
     got += [second.decide(t + 1, feeds[t])[0] for t in range(40, 80)]
     assert got == ref
+    # a policy folder that does not exist yet (the run folder's policies/) is made on the
+    # first write
+    deep = tmp_path / 'run' / 'policies' / 'policy_3.json'
+    persist.save(deep, meta, 81, second)
+    assert persist.load(deep, meta, fresh()) == (81, '')
 
 
 def camera_1_policy(net, tmp_path):

@@ -38,7 +38,11 @@ def write_record(path: Path, data: Dict) -> None:
     """``data`` into ``path`` in place: header line, then the JSON payload."""
     payload = json.dumps(data).encode()
     blob = f'{FORMAT} {zlib.crc32(payload):08x} {len(payload)}\n'.encode() + payload
-    fd = os.open(path, os.O_WRONLY | os.O_CREAT, 0o644)
+    try:
+        fd = os.open(path, os.O_WRONLY | os.O_CREAT, 0o644)
+    except FileNotFoundError:  # the first write into a new folder: made here, not every step
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+        fd = os.open(path, os.O_WRONLY | os.O_CREAT, 0o644)
     try:
         view = memoryview(blob)
         while view:
@@ -73,8 +77,6 @@ def save(path: Path, meta: Dict, step: int, policy, last: Optional[Dict] = None)
     data = dict(_identity(meta), step=int(step), state=policy.state_dict())
     if last is not None:
         data['last'] = last
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     write_record(slots(path)[int(step) % 2], data)
 
 
