@@ -101,9 +101,13 @@ def action_cause(msg, net) -> str:
 def is_distribution(probabilities, n: int) -> bool:
     """``n`` finite non-negative numbers summing to 1 (to 1e-6): a policy's probabilities over
     a camera's orientations (a CameraAction's, a SetTilt request's)."""
-    p = np.asarray(probabilities, dtype=np.float64)
-    return bool(p.shape == (n,) and np.all(np.isfinite(p)) and np.all(p >= 0)
-                and abs(p.sum() - 1.0) <= 1e-6)
+    # plain Python: a handful of numbers per message, where numpy's per-call cost dominates
+    try:
+        return len(probabilities) == n and all(math.isfinite(x) and x >= 0
+                                               for x in probabilities) \
+            and abs(math.fsum(probabilities) - 1.0) <= 1e-6
+    except TypeError:  # not a flat sequence of numbers
+        return False
 
 
 def observation_cause(msg, net) -> str:
@@ -141,10 +145,9 @@ def observation_values_cause(link_ids, volumes, speeds, counts, index=None) -> s
         return 'duplicate link id'
     if index is not None and any(lid not in index for lid in link_ids):
         return 'unknown link id'
-    v = np.asarray(volumes, dtype=np.float64)
-    if not np.all(np.isfinite(v)) or np.any(v < 0):
+    # plain Python: an observation holds a few links, where numpy's per-call cost dominates
+    if not all(math.isfinite(x) and x >= 0 for x in volumes):
         return 'non-finite or negative volume'
-    sp = np.asarray(speeds, dtype=np.float64)
-    if np.any(np.isinf(sp)) or np.any(sp[np.isfinite(sp)] < 0):
+    if any(math.isinf(x) or x < 0 for x in speeds):  # NaN (no vehicle seen) passes
         return 'invalid speed'
     return ''
