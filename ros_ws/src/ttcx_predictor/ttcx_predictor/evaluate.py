@@ -177,11 +177,11 @@ def run(data, model_path: Path, out: Path, seed: int = 0, mape_min: float = 50.0
                              f'{series_split.get("total_steps")} steps split by fraction; '
                              f'these data have {total}')
         full = series
-        tr_piece, va_piece, te_piece = split_series(series, series_split['fractions'])
+        pieces = split_series(series, series_split['fractions'])  # train, validation, test
         scored = 1 if split == 'validation' else 2  # which piece's windows are scored
-        te_piece = va_piece if scored == 1 else te_piece
-        series, days, test_days = te_piece, {'train': [0], 'test': [0]}, [0]
-        test = build_windows(te_piece, [0], norm, k)
+        tr_piece, piece = pieces[0], pieces[scored]
+        series, days, test_days = piece, {'train': [0], 'test': [0]}, [0]
+        test = build_windows(piece, [0], norm, k)
         train_data = build_windows(tr_piece, [0], norm, k)
         per_day = full.volumes.shape[1]
         t0 = series_split['steps'][0][0]
@@ -189,7 +189,7 @@ def run(data, model_path: Path, out: Path, seed: int = 0, mape_min: float = 50.0
         hist = np.stack([tr_piece.volumes[0, slot_of == s].mean(axis=0)
                          for s in range(per_day)])  # [slots of the day, links]
         c0 = series_split['steps'][scored][0]
-        starts = [(c0 + t) % per_day for t in range(k, te_piece.volumes.shape[1] - k + 1)]
+        starts = [(c0 + t) % per_day for t in range(k, piece.volumes.shape[1] - k + 1)]
         hist = np.concatenate([hist, hist[:k]])  # a window may run past midnight
         train_mean = tr_piece.volumes[0].mean(axis=0)
     else:
