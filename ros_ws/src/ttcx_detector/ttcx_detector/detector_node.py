@@ -93,11 +93,10 @@ class Detector(Node):
         self.retries = 0  # failed reconnects in the current outage of the source
         self.seen_reconnects = 0
         from .backends import DetectorConfigError, make_detector
+        from .count import detector_kwargs  # the options the count command derives, the same
         try:
             name = self.get_parameter('backend').value
-            rate = self.video_rate()
-            kw = {'learn_frames': max(2, round(rate * self.get_parameter('learn_s').value))} \
-                if name == 'mog2' else {}
+            kw = detector_kwargs(name, self.video_rate(), self.get_parameter('learn_s').value)
             self.backend = make_detector(name, self.get_parameter('weights').value, **kw)
         except DetectorConfigError as e:
             self.get_logger().fatal(f'detector backend: {e}')
