@@ -86,3 +86,52 @@ def test_vehicles_a_trained_detector_scores_low_are_tracked_and_counted(view):
     counted = {r.link_id: r.count for r in core.close_interval()}
     assert road.crossed['2-1'] > 3 and road.crossed['1-2'] > 8
     assert counted == dict(road.crossed)
+
+
+class _Boxes:
+    """Vehicles as exact boxes (no rendering): one enters band 0 every ``every_s`` seconds at
+    ``speed`` m/s; ``crossed`` counts those past the band's middle line."""
+
+    name = 'boxes'
+
+    def __init__(self, view, every_s=2.0, speed=10.0):
+        self.view, self.every, self.speed = view, every_s, speed
+        self.t, self.crossed = 0.0, 0
+
+    def reset(self):
+        pass
+
+    def detect(self, frame):
+        b, L = self.view.bands[0], self.view.length_m
+        out = []
+        for k in range(int(self.t // self.every) + 1):
+            x = (self.t - k * self.every) * self.speed  # front of vehicle k, ground metres
+            if b.direction < 0:
+                x = L - x
+            if 0.0 < x < L and 0.0 < x - 4.5 * b.direction < L:
+                ys = (b.y0_m + 0.5, b.y0_m + b.lane_w_m - 0.5)
+                px = self.view.to_px([[x, ys[0]], [x, ys[1]], [x - 4.5 * b.direction, ys[0]],
+                                      [x - 4.5 * b.direction, ys[1]]])
+                out.append([*px.min(axis=0), *px.max(axis=0)])
+        return np.asarray(out, np.float64).reshape(-1, 4), np.ones(len(out))
+
+
+def test_a_camera_that_counts_for_hours_keeps_only_the_tracks_it_still_sees(view):
+    """The core forgets tracks ByteTrack has dropped and keeps only the latest crossings, so a
+    node counting for days does not grow; nothing counted is lost by it."""
+    from ttcx_detector.pipeline import EVENTS_KEPT, FORGET_S
+    det = _Boxes(view, every_s=2.0, speed=10.0)
+    core = CountingCore(view, detector=det, frame_rate=5.0)
+    frame = np.zeros((view.height, view.width), np.uint8)
+    sizes, counted = [], 0
+    for k in range(3000):  # 10 minutes at 5 frames/s
+        det.t = k * 0.2
+        core.process(frame, det.t, 0.2)
+        if k % 500 == 499:
+            sizes.append((len(core.tracks), len(core.born), sum(map(len, core.counted.values()))))
+            counted += sum(r.count for r in core.close_interval())
+    # one vehicle every 2 s, 6 s across the 60 m view: a handful of tracks at a time, and
+    # every one counted once as it passed the middle (the last ones may not have reached it)
+    assert 290 <= counted <= 300
+    assert all(max(n) <= 4 * (FORGET_S + 6) / 2.0 for n in sizes), sizes
+    assert len(core.events) == min(counted, EVENTS_KEPT)

@@ -163,7 +163,6 @@ def count_video(video, presets_file, out, truth=None, orientation: int = 0,
                                      (view.width, view.height))
         bar = Progress(total, quiet)
         n, t_proc = 0, 0.0
-        seen_events = 0
         while frame is not None:
             if (frame.shape[1], frame.shape[0]) != (view.width, view.height):
                 raise CountError(f'{video}: frame {n} is {frame.shape[1]}x{frame.shape[0]}, '
@@ -174,10 +173,10 @@ def count_video(video, presets_file, out, truth=None, orientation: int = 0,
                 rows.extend(_rows(idx, interval_s, obs, res, view))
             t_proc += time.process_time() - c0
             core = counter.core
-            for te, lid, tid in core.events[seen_events:]:
+            for te, lid, tid in core.events:  # drained: the core keeps only the latest
                 crossings.append({'frame': n, 'time_s': round(te, 3), 'link': lid,
                                   'track': tid})
-            seen_events = len(core.events)
+            core.events.clear()
             if writer is not None or n in sheet_at:
                 img = annotate(frame, core)
                 cv2.putText(img, f'frame {n}  t {t:.1f} s', (6, view.height - 8),

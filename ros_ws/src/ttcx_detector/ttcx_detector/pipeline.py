@@ -17,7 +17,7 @@ invertible, or a band that is malformed, is refused with the reason.
 
 from collections import Counter, defaultdict, deque
 from dataclasses import dataclass, field
-from typing import Dict, List, Mapping, Optional, Tuple
+from typing import Deque, Dict, List, Mapping, Optional, Tuple
 
 import cv2
 import numpy as np
@@ -40,6 +40,14 @@ def check_homography(h) -> np.ndarray:
 
 
 MODES = ('line', 'loop')
+#: ``CountingCore.events`` keeps the latest this many crossings (a reader drains them: the count
+#: command after every frame; the node does not read them, so a camera that counts for weeks
+#: keeps no more than this)
+EVENTS_KEPT = 10_000
+#: every this many seconds of video the core forgets the tracks it has not seen for
+#: ``max(FORGET_S, 2 x track buffer + 5 s)``: ByteTrack has dropped them and never gives an id
+#: twice, so nothing of theirs is needed again (their history, first sighting, counted mark)
+FORGET_S = 10.0
 #: what a preset may say of the real footage it sees (defaults: as on the twin's frames)
 TRACK_NEW_SCORE = 0.25  # a detection that matches no track starts one from this score
 TRACK_HIGH_SCORE = 0.25  # ByteTrack's first association; lower scores go to the second
@@ -279,7 +287,8 @@ class CountingCore:
         self.history = history_frames
         self.backfill_s = backfill_s
         self.refused = Counter()
-        self.events: List[Tuple[float, str, int]] = []  # (time, link, track id or -1 loop)
+        # (time, link, track id or -1 loop), the latest EVENTS_KEPT
+        self.events: Deque[Tuple[float, str, int]] = deque(maxlen=EVENTS_KEPT)
         self.set_preset(view)
 
     def set_preset(self, view: View):
@@ -315,6 +324,8 @@ class CountingCore:
         self.born: Dict[int, Tuple[float, float]] = {}  # track id -> (time, x_m) first seen
         self.pending: Dict[int, Tuple[str, float]] = {}  # crossed, not yet old enough to count
         self.count_from = None  # time of the first frame after a reset (counting starts)
+        self.forget_at = -np.inf  # video time of the next pass that forgets old tracks
+        self.forget_after = max(FORGET_S, 2 * buffer / 30.0 + 5.0)
         self.begin_interval()
 
     def begin_interval(self):
@@ -430,6 +441,21 @@ class CountingCore:
             if np.isfinite(v):
                 self.speed_sum[lid] += v
                 self.speed_n[lid] += 1
+        if t >= self.forget_at:
+            self.forget_at = t + FORGET_S
+            self.forget_tracks(t)
+
+    def forget_tracks(self, t: float):
+        """Drop what is kept of every track not seen since ``t - forget_after`` (a node that
+        counts for days would otherwise keep every track it ever saw)."""
+        old = [tid for tid, hist in self.tracks.items()
+               if not hist or hist[-1][0] < t - self.forget_after]
+        for tid in old:
+            del self.tracks[tid]
+            self.born.pop(tid, None)
+            self.pending.pop(tid, None)
+            for ids in self.counted.values():
+                ids.discard(tid)
 
     def close_interval(self) -> List[LinkInterval]:
         out = []
