@@ -90,13 +90,11 @@ def test_vehicles_a_trained_detector_scores_low_are_tracked_and_counted(view):
 
 class _Boxes:
     """Vehicles as exact boxes (no rendering): one enters band 0 every ``every_s`` seconds at
-    ``speed`` m/s; ``crossed`` counts those past the band's middle line."""
-
-    name = 'boxes'
+    ``speed`` m/s; ``t`` is the time the next ``detect`` shows."""
 
     def __init__(self, view, every_s=2.0, speed=10.0):
         self.view, self.every, self.speed = view, every_s, speed
-        self.t, self.crossed = 0.0, 0
+        self.t = 0.0
 
     def reset(self):
         pass

@@ -93,7 +93,7 @@ class Detector(Node):
         self.retries = 0  # failed reconnects in the current outage of the source
         self.seen_reconnects = 0
         from .backends import DetectorConfigError, make_detector
-        from .count import detector_kwargs  # the options the count command derives, the same
+        from .count import detector_kwargs  # the same options as the count command
         try:
             name = self.get_parameter('backend').value
             kw = detector_kwargs(name, self.video_rate(), self.get_parameter('learn_s').value)
