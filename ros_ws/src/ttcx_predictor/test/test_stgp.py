@@ -128,6 +128,18 @@ def test_fast_inference_gives_the_same_forecast():
     assert torch.allclose(m.predict(x, xt, yt), slow, atol=1e-5)
 
 
+def _median_faults(code: str, mode: str) -> float:
+    """Run ``code`` in a fresh interpreter; it prints the page faults of each measured round,
+    one per line. The median round: one round in which the heap grew once more (the machine
+    busy, another allocation in between) does not decide the test."""
+    import statistics
+    import subprocess
+    import sys
+    out = subprocess.run([sys.executable, '-c', code, mode], check=True, capture_output=True,
+                         text=True).stdout
+    return statistics.median(float(v) for v in out.split())
+
+
 def test_keeping_freed_memory_spares_the_page_faults_of_a_large_graph():
     """At 360 links each forward pass allocates intermediates of 6 MB ([12, 360, 360]);
     a block that glibc maps afresh faults in, page by page, on first touch. With
@@ -136,8 +148,6 @@ def test_keeping_freed_memory_spares_the_page_faults_of_a_large_graph():
     (a fixed mmap threshold): glibc's default threshold moves with what the process freed
     before, so the default's count is not a fixed number (~15,900 a pass in most runs, once
     304 in a fresh-clone CI run) and is not what is compared."""
-    import subprocess
-    import sys
     code = """
 import ctypes, ctypes.util, resource, sys, torch
 from ttcx_predictor.forecaster import keep_freed_memory
@@ -154,14 +164,12 @@ x, t, y = torch.randn(1, 12, n, 2), torch.randn(1, 12, 2), torch.randn(1, 12, n,
 with torch.no_grad():
     for _ in range(3):
         m(x, t, y, t)
-    r0 = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
-    for _ in range(5):
+    for _ in range(7):
+        r0 = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
         m(x, t, y, t)
-print((resource.getrusage(resource.RUSAGE_SELF).ru_minflt - r0) / 5)
+        print(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - r0)
 """
-    faults = {mode: float(subprocess.run([sys.executable, '-c', code, mode], check=True,
-                                         capture_output=True, text=True).stdout)
-              for mode in ('fresh', 'keep')}
+    faults = {mode: _median_faults(code, mode) for mode in ('fresh', 'keep')}
     assert faults['fresh'] > 10 * max(faults['keep'], 100), faults
 
 
@@ -171,8 +179,6 @@ def test_training_blocks_larger_than_any_mmap_threshold_come_from_the_heap():
     faults in page by page; ``keep_freed_memory(every_block=True)`` serves every block from
     the heap and keeps what is freed. Counted, not timed, in fresh interpreters: page faults
     while 48 MB blocks are allocated, written and freed, once the heap has grown to hold them."""
-    import subprocess
-    import sys
     code = """
 import resource, sys, torch
 from ttcx_predictor.forecaster import keep_freed_memory
@@ -182,17 +188,17 @@ def work():
     a = torch.ones(12 << 20)  # 48 MB
     b = a * 2.0
     return float(b[-1] + a[0])
-for _ in range(8):  # the heap grows over the first rounds (measured: steady from the sixth)
+for _ in range(8):  # the heap grows over the first rounds (measured here: steady from the fifth)
     work()
-r0 = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
-for _ in range(5):
+for _ in range(9):
+    r0 = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
     work()
-print((resource.getrusage(resource.RUSAGE_SELF).ru_minflt - r0) / 5)
+    print(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - r0)
 """
-    faults = {mode: float(subprocess.run([sys.executable, '-c', code, mode], check=True,
-                                         capture_output=True, text=True).stdout)
-              for mode in ('default', 'every')}
-    # two 48 MB blocks are ~23,000 pages a round when mapped afresh
+    faults = {mode: _median_faults(code, mode) for mode in ('default', 'every')}
+    # two 48 MB blocks are ~24,600 pages a round when mapped afresh. The median round: a fresh-
+    # clone CI run once grew the heap by one more 48 MB block in a late round (12,288 faults
+    # once in five, a mean of 2,458), which says nothing about the rounds after it.
     assert faults['default'] > 10_000 and faults['every'] < 1_000, faults
 
 
