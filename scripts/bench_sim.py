@@ -7,9 +7,14 @@
    times: median ratio (goal <= 1.3x), and SUMO's own vehicle updates per second;
 3. a day through the node graph in lockstep (bridge + predictor + 6 controllers, separate
    processes over DDS), from the bridge's own "done" line (goal <= 3 min);
-4. dataset generation: ``--dataset-days`` days with 2 worker processes -> days/hour.
+4. dataset generation: ``--dataset-days`` days with 2 worker processes -> days/hour;
+5. the twin on glibc's malloc and on mimalloc (``ttcx_sim_bridge.allocator``, what the bridge
+   preloads): the same ``--allocator-hours`` from 07:00 in fresh processes, alternated
+   ``--repeats`` times: median wall and CPU seconds of each, their ratio, and whether the two
+   gave the same vehicles (arrived, teleports).
 
     ./ttcx run python scripts/bench_sim.py [--quick] [--out runs/bench/sim.json]
+    ./ttcx run python scripts/bench_sim.py --allocators-only --repeats 6 [--allocator-hours 3]
 
 ``--quick`` shortens everything (a 2-hour "day"), for a smoke run.
 """
@@ -91,6 +96,55 @@ else:
     return json.loads(r.stdout.strip().splitlines()[-1])
 
 
+def allocator_case(choice: str, begin_s: float, hours: float):
+    """The twin from ``begin_s`` for ``hours`` in a fresh process on ``choice`` (mimalloc or
+    glibc): wall and CPU seconds, arrived and teleported vehicles, the allocator mapped."""
+    code = f"""
+import json, resource, time
+from ttcx_sim_bridge.allocator import reexec_on_mimalloc, running_on_mimalloc
+reexec_on_mimalloc()
+from ttcx_core.network import load_network
+from ttcx_sim_bridge.sumo_scenario import shipped_net_file
+from ttcx_sim_bridge.sumo_sim import SimConfig, SumoSim
+sim = SumoSim(load_network('flatbush'), SimConfig(seed=0, begin_s={begin_s},
+              end_s={begin_s + hours * 3600}), net_file=shipped_net_file('flatbush'))
+sim.start()
+r0, t0 = resource.getrusage(resource.RUSAGE_SELF), time.perf_counter()
+while not sim.finished:
+    sim.advance()
+wall, r1 = time.perf_counter() - t0, resource.getrusage(resource.RUSAGE_SELF)
+print(json.dumps({{'wall_s': wall, 'cpu_s': r1.ru_utime - r0.ru_utime + r1.ru_stime - r0.ru_stime,
+                  'arrived': sim.total_arrived, 'teleports': sim.total_teleports,
+                  'mimalloc': running_on_mimalloc()}}))
+sim.close()
+"""
+    env = {k: v for k, v in os.environ.items() if k != 'LD_PRELOAD'}
+    env['TTCX_ALLOCATOR'] = choice
+    r = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, check=True,
+                       env=env)
+    return json.loads(r.stdout.strip().splitlines()[-1])
+
+
+def allocators(hours: float, repeats: int):
+    runs = {'glibc': [], 'mimalloc': []}
+    for i in range(repeats):
+        for choice in (('glibc', 'mimalloc') if i % 2 == 0 else ('mimalloc', 'glibc')):
+            runs[choice].append(allocator_case(choice, 7 * 3600.0, hours))
+            print(f'  {choice}: {runs[choice][-1]}', flush=True)
+    out = {'hours_from_07': hours, 'repeats': repeats}
+    for choice, rs in runs.items():
+        if any(r['mimalloc'] != (choice == 'mimalloc') for r in rs):
+            raise SystemExit(f'{choice} runs did not run on {choice}: {rs}')
+        out[choice] = {k: round(statistics.median(r[k] for r in rs), 2)
+                       for k in ('wall_s', 'cpu_s')}
+        out[choice]['wall_s_each'] = [round(r['wall_s'], 2) for r in rs]
+    out['median_wall_ratio_mimalloc_to_glibc'] = round(statistics.median(
+        m['wall_s'] / g['wall_s'] for m, g in zip(runs['mimalloc'], runs['glibc'])), 3)
+    out['same_vehicles'] = len({(r['arrived'], r['teleports'])
+                                for rs in runs.values() for r in rs}) == 1
+    return out
+
+
 def graph_day(begin_min: float, end_min: float):
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.monotonic()
@@ -125,7 +179,17 @@ def main():
     ap.add_argument('--repeats', type=int, default=3)
     ap.add_argument('--dataset-days', type=int, default=4)
     ap.add_argument('--out', type=Path, default=ROOT / 'runs/bench/sim.json')
+    ap.add_argument('--allocators-only', action='store_true',
+                    help='only part 5: the twin on glibc against mimalloc')
+    ap.add_argument('--allocator-hours', type=float, default=3.0)
     a = ap.parse_args()
+    if a.allocators_only:
+        res = {'machine': f'{os.cpu_count()} cores', 'scenario': 'flatbush',
+               'allocators': allocators(a.allocator_hours, a.repeats)}
+        a.out.parent.mkdir(parents=True, exist_ok=True)
+        a.out.write_text(json.dumps(res, indent=2))
+        print(json.dumps(res, indent=2))
+        return
     from ttcx_bringup.launcher import pick_domain
     os.environ['ROS_DOMAIN_ID'] = str(pick_domain())
     begin, end = (7 * 3600.0, 9 * 3600.0) if a.quick else (0.0, 86400.0)
@@ -150,6 +214,7 @@ def main():
     res['graph_day_lockstep'] = graph_day(begin / 60, end / 60)
     print(json.dumps(res['graph_day_lockstep'], indent=1), flush=True)
     res['dataset'] = dataset_rate(a.dataset_days if not a.quick else 2, begin / 60, end / 60)
+    res['allocators'] = allocators(0.5 if a.quick else a.allocator_hours, a.repeats)
     a.out.parent.mkdir(parents=True, exist_ok=True)
     a.out.write_text(json.dumps(res, indent=2))
     print(json.dumps(res, indent=2))

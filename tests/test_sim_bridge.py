@@ -214,6 +214,7 @@ def test_the_bridge_runs_a_users_sumocfg_with_automatic_cameras(spawn, ros_env, 
     assert proc.wait(timeout=60) == 0, out.text()
     text = out.text()
     assert "twin of 'grid3' started: 24 links, 2 cameras" in text
+    assert 'malloc: mimalloc' in text  # the executable preloads it (ttcx_sim_bridge.allocator)
     assert 'done: 4 steps' in text
 
 

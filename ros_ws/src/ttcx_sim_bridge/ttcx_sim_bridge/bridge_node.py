@@ -54,6 +54,7 @@ from ttcx_msgs.msg import (CameraAction, CameraObservation, CameraState, Inciden
 from ttcx_msgs.srv import GetNetwork, InjectIncident, SetTilt
 import yaml
 
+from .allocator import running_on_mimalloc
 from .cameras import camera_list, Closure, closures_from_yaml, ClosureSchedule, SimCameras
 from .demand import DemandConfig
 from .lockstep import FINISH, Lockstep, LockstepConfig, STEP
@@ -202,8 +203,9 @@ class Bridge(Node):
         self.pub_render_truth = {c: self.create_publisher(
             CameraObservation, ros_io.topic_render_truth(c), ros_io.QOS_STEP)
             for c in self.render}
+        self.allocator = 'mimalloc' if running_on_mimalloc() else 'glibc'  # bridge_main
         self.health = NodeHealth(self, extra=lambda: {
-            'step': self.deciding_step, 'loop_state': self.loop.state,
+            'step': self.deciding_step, 'malloc': self.allocator, 'loop_state': self.loop.state,
             'lockstep_timeouts': self.loop.timeouts, 'rejected_tilts': self.rejected,
             # scheduled and active closures, for the dashboard: "id|link|start_s|end_s;..."
             'closures': ';'.join(f'{c.incident_id}|{c.link_id}|{c.start_s:.0f}|{c.end_s:.0f}'
@@ -260,7 +262,8 @@ class Bridge(Node):
             f'{len(self.net.links)} links, {len(self.net.cameras)} cameras, seed {config.seed}, '
             f'{config.begin_s / 60:.0f}-{config.end_s / 60:.0f} min, step {step_s} s, '
             f'{self.mode}' + (f' (waits for controllers {self.expected})'
-                              if self.mode == 'lockstep' else f' x{rtf}'))
+                              if self.mode == 'lockstep' else f' x{rtf}') +
+            f'; malloc: {self.allocator}')
         if self.sim.redirected:
             where = sorted({str(Path(f).parent) for f in self.sim.redirected.values()})
             self.get_logger().info(

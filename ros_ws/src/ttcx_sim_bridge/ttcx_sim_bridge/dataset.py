@@ -40,6 +40,7 @@ from typing import Dict, List, Optional
 import numpy as np
 from ttcx_core.network import load_network, Network
 
+from .allocator import children_on_mimalloc
 from .cameras import Closure, ClosureSchedule
 from .demand import DemandConfig
 
@@ -238,7 +239,8 @@ def generate(scenario: str, out: Path, days: int, workers: int, seed: int, step_
         from tqdm import tqdm
         bar = tqdm(total=days, initial=days - len(todo), unit='day', desc='simulating days')
     ctx = multiprocessing.get_context('spawn')
-    with ProcessPoolExecutor(max_workers=max(1, workers), mp_context=ctx) as pool:
+    with children_on_mimalloc(), \
+            ProcessPoolExecutor(max_workers=max(1, workers), mp_context=ctx) as pool:
         futs = [pool.submit(simulate_day, scenario, d, seed, str(out), step_s, meso,
                             closure_prob, peak_inflow, begin_s, end_s, cameras) for d in todo]
         for f in as_completed(futs):
