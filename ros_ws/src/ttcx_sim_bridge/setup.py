@@ -38,7 +38,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'sumo_bridge = ttcx_sim_bridge.bridge_main:main',
+            'sumo_bridge = ttcx_sim_bridge.bridge_node:main',
             'monitor = ttcx_sim_bridge.monitor_node:main',
             'scenario_cameras = ttcx_sim_bridge.sumo_import:main',
         ],

@@ -8,12 +8,13 @@ not change with the allocator (the same vehicles, positions and speeds on every 
 measurements in docs/testing.md).
 
 An allocator has to be in place before the first allocation, so it cannot be switched inside a
-running Python: :func:`reexec_on_mimalloc` starts the same command line again (``os.execv``,
+running Python: :func:`reexec_on_mimalloc` starts the same command line again (``os.execve``,
 the same process id, so a launcher's bookkeeping and signals are unaffected) with the library
-in ``LD_PRELOAD``. Only a program's entry point calls it (the bridge node's executable),
-never a library function: a test that calls ``main()`` in-process must not have its interpreter
-replaced. Processes started inside :func:`children_on_mimalloc` (the dataset's day workers) get
-it from their environment, whoever called the function that starts them.
+in ``LD_PRELOAD``. Only a program's entry point calls it (the bridge node's ``main`` when
+started as the executable; the module's imports, ~0.4 s, are then done twice), never a library
+function: a test that imports the node, or a node group that runs it, keeps its interpreter.
+Processes started inside :func:`children_on_mimalloc` (the dataset's day workers) get it from
+their environment, whoever called the function that starts them.
 
 ``TTCX_ALLOCATOR=glibc`` keeps glibc's malloc (to compare, or where mimalloc misbehaves);
 without the wheel, or off Linux, nothing changes.

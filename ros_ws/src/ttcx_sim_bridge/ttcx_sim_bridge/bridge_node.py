@@ -54,7 +54,7 @@ from ttcx_msgs.msg import (CameraAction, CameraObservation, CameraState, Inciden
 from ttcx_msgs.srv import GetNetwork, InjectIncident, SetTilt
 import yaml
 
-from .allocator import running_on_mimalloc
+from .allocator import reexec_on_mimalloc, running_on_mimalloc
 from .cameras import camera_list, Closure, closures_from_yaml, ClosureSchedule, SimCameras
 from .demand import DemandConfig
 from .lockstep import FINISH, Lockstep, LockstepConfig, STEP
@@ -203,7 +203,7 @@ class Bridge(Node):
         self.pub_render_truth = {c: self.create_publisher(
             CameraObservation, ros_io.topic_render_truth(c), ros_io.QOS_STEP)
             for c in self.render}
-        self.allocator = 'mimalloc' if running_on_mimalloc() else 'glibc'  # bridge_main
+        self.allocator = 'mimalloc' if running_on_mimalloc() else 'glibc'  # see main()
         self.health = NodeHealth(self, extra=lambda: {
             'step': self.deciding_step, 'malloc': self.allocator, 'loop_state': self.loop.state,
             'lockstep_timeouts': self.loop.timeouts, 'rejected_tilts': self.rejected,
@@ -681,4 +681,6 @@ class Bridge(Node):
 
 
 def main(args=None):
+    if args is None:  # the executable (a caller in-process, or a node group, keeps its malloc)
+        reexec_on_mimalloc()  # the same command line again on mimalloc: ttcx_sim_bridge.allocator
     sys.exit(ros_io.run(Bridge, args))
