@@ -113,6 +113,29 @@ def test_dry_run_prints_commands_with_isolated_parameters(spawn, ros_env, tmp_pa
     assert "camera_id: '1'" in params  # stays a string even though 1 parses as an integer
 
 
+def test_nice_on_the_command_line_lowers_the_nodes_it_names_and_a_bad_one_is_refused(
+        spawn, ros_env, tmp_path):
+    """``--nice monitor,controller_*=10`` (names or patterns) sets what a graph's ``nice`` key
+    would, for this run, also after ``--no-nice``; the others keep their priority."""
+    flatbush = str(ROOT / 'graphs/flatbush.yaml')
+    proc, out = spawn(LAUNCH + [flatbush, '--dry-run', '--log-dir', str(tmp_path), '--no-nice',
+                                '--nice', 'monitor,controller_*=10', '--nice', 'dashboard=3'],
+                      ros_env)
+    assert proc.wait(timeout=30) == 0, out.text()
+    starts = {re.search(r'__node:=(\w+)', ln).group(1): ln for ln in out.text().splitlines()
+              if '__node:=' in ln}
+    lowered = {n for n, ln in starts.items() if ln.startswith('nice -n 10 ')}
+    assert lowered == {'monitor'} | {f'controller_{c}' for c in '123456'}, starts
+    assert starts['dashboard'].startswith('nice -n 3 ')
+    assert not starts['sumo_bridge'].startswith('nice') and \
+        not starts['predictor'].startswith('nice')
+    for bad, says in (('monitor=20', 'N from 0 to 19'), ('monitor=x', 'N from 0 to 19'),
+                      ('=5', 'NODE[,NODE...]=N'), ('monitor', 'NODE[,NODE...]=N'),
+                      ('nosuch,monitor=5', "no node matches 'nosuch'")):
+        text = run_and_fail(spawn, ros_env, flatbush, '--dry-run', '--nice', bad)
+        assert says in text, (bad, text)
+
+
 def test_a_set_pattern_sets_the_parameter_of_every_matching_node_and_of_no_other(
         spawn, ros_env, tmp_path):
     flatbush = str(ROOT / 'graphs/flatbush.yaml')

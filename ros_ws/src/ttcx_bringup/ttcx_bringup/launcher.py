@@ -404,6 +404,17 @@ def load_graph(path: Path, args, run_dir: Optional[Path] = None) -> List[NodeSpe
             if isinstance(old, str) and not isinstance(value, str):
                 value = m.group(3)  # keep the graph's type: camera_id "1" stays a string
             spec.parameters[m.group(2)] = value
+    for item in getattr(args, 'nice', None) or []:  # after --no-nice: it asks for these
+        nodes, sep, value = item.rpartition('=')
+        if not sep or not nodes or not re.fullmatch(r'\d{1,2}', value) or int(value) > 19:
+            raise GraphError(f'--nice {item!r}: expected NODE[,NODE...]=N with N from 0 to 19')
+        for pattern in (n.strip() for n in nodes.split(',') if n.strip()):
+            hit = [sp for sp in specs if fnmatch.fnmatchcase(sp.name, pattern)]
+            if not hit:
+                raise GraphError(f'--nice: no node matches {pattern!r} (nodes: '
+                                 f'{", ".join(names)})')
+            for spec in hit:
+                spec.nice = int(value)
     if args.only:
         keep = [known(n.strip(), '--only') for n in args.only.split(',') if n.strip()]
         specs = [s for s in specs if s in keep]
@@ -758,6 +769,9 @@ def parse_args(argv=None):
     ap.add_argument('--respawn', action='store_true', help='respawn every node that dies')
     ap.add_argument('--no-nice', action='store_true',
                     help="ignore the graph's nice keys: every node at the launcher's priority")
+    ap.add_argument('--nice', action='append', metavar='NODE[,NODE...]=N',
+                    help='run these nodes (names or patterns, controller_*) at nice N (0-19), '
+                         "whatever the graph's key says, e.g. monitor,route_planner,dashboard=10")
     ap.add_argument('--max-respawns', type=int, default=5, help='per node (default 5)')
     ap.add_argument('--duration', type=float, help='stop cleanly after this many seconds')
     ap.add_argument('--sigint-timeout', type=float, default=10.0,
