@@ -68,11 +68,15 @@ def bare_loop(cmd, edges, steps):
     return wall, updates
 
 
-def ratio_case(kind: str, begin_s: float, hours: float):
-    """One timed run in a fresh process (libsumo: one simulation per process)."""
+def ratio_case(kind: str, begin_s: float, hours: float, allocator: str = 'glibc'):
+    """One timed run in a fresh process (libsumo: one simulation per process) on ``allocator``
+    (glibc, or mimalloc as the bridge runs: ``ttcx_sim_bridge.allocator``). The twin's run also
+    gives its CPU seconds, arrived and teleported vehicles, and whether mimalloc was mapped."""
     code = f"""
-import json, sys, time
+import json, resource, sys, time
 import runpy
+from ttcx_sim_bridge.allocator import reexec_on_mimalloc, running_on_mimalloc
+reexec_on_mimalloc()
 bare_loop = runpy.run_path({str(ROOT / 'scripts' / 'bench_sim.py')!r})['bare_loop']
 from ttcx_core.network import load_network
 from ttcx_sim_bridge.sumo_scenario import shipped_net_file
@@ -86,40 +90,18 @@ if {kind!r} == 'bare':
     print(json.dumps({{'wall_s': wall, 'vehicle_updates': updates}}))
 else:
     sim.start()
-    t0 = time.perf_counter()
+    r0, t0 = resource.getrusage(resource.RUSAGE_SELF), time.perf_counter()
     while not sim.finished:
         sim.advance()
-    print(json.dumps({{'wall_s': time.perf_counter() - t0}}))
+    wall, r1 = time.perf_counter() - t0, resource.getrusage(resource.RUSAGE_SELF)
+    print(json.dumps({{'wall_s': wall,
+                      'cpu_s': r1.ru_utime - r0.ru_utime + r1.ru_stime - r0.ru_stime,
+                      'arrived': sim.total_arrived, 'teleports': sim.total_teleports,
+                      'mimalloc': running_on_mimalloc()}}))
     sim.close()
 """
-    r = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, check=True)
-    return json.loads(r.stdout.strip().splitlines()[-1])
-
-
-def allocator_case(choice: str, begin_s: float, hours: float):
-    """The twin from ``begin_s`` for ``hours`` in a fresh process on ``choice`` (mimalloc or
-    glibc): wall and CPU seconds, arrived and teleported vehicles, the allocator mapped."""
-    code = f"""
-import json, resource, time
-from ttcx_sim_bridge.allocator import reexec_on_mimalloc, running_on_mimalloc
-reexec_on_mimalloc()
-from ttcx_core.network import load_network
-from ttcx_sim_bridge.sumo_scenario import shipped_net_file
-from ttcx_sim_bridge.sumo_sim import SimConfig, SumoSim
-sim = SumoSim(load_network('flatbush'), SimConfig(seed=0, begin_s={begin_s},
-              end_s={begin_s + hours * 3600}), net_file=shipped_net_file('flatbush'))
-sim.start()
-r0, t0 = resource.getrusage(resource.RUSAGE_SELF), time.perf_counter()
-while not sim.finished:
-    sim.advance()
-wall, r1 = time.perf_counter() - t0, resource.getrusage(resource.RUSAGE_SELF)
-print(json.dumps({{'wall_s': wall, 'cpu_s': r1.ru_utime - r0.ru_utime + r1.ru_stime - r0.ru_stime,
-                  'arrived': sim.total_arrived, 'teleports': sim.total_teleports,
-                  'mimalloc': running_on_mimalloc()}}))
-sim.close()
-"""
     env = {k: v for k, v in os.environ.items() if k != 'LD_PRELOAD'}
-    env['TTCX_ALLOCATOR'] = choice
+    env['TTCX_ALLOCATOR'] = allocator
     r = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, check=True,
                        env=env)
     return json.loads(r.stdout.strip().splitlines()[-1])
@@ -129,7 +111,7 @@ def allocators(hours: float, repeats: int):
     runs = {'glibc': [], 'mimalloc': []}
     for i in range(repeats):
         for choice in (('glibc', 'mimalloc') if i % 2 == 0 else ('mimalloc', 'glibc')):
-            runs[choice].append(allocator_case(choice, 7 * 3600.0, hours))
+            runs[choice].append(ratio_case('twin', 7 * 3600.0, hours, choice))
             print(f'  {choice}: {runs[choice][-1]}', flush=True)
     out = {'hours_from_07': hours, 'repeats': repeats}
     for choice, rs in runs.items():

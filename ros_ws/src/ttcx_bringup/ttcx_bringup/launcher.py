@@ -382,6 +382,12 @@ def load_graph(path: Path, args, run_dir: Optional[Path] = None) -> List[NodeSpe
             raise GraphError(f'{flag}: unknown node {name!r} (nodes: {", ".join(names)})')
         return by_name[name]
 
+    def matching(pattern, flag):  # every node a pattern (controller_*) matches, at least one
+        hit = [sp for sp in specs if fnmatch.fnmatchcase(sp.name, pattern)]
+        if not hit:
+            raise GraphError(f'{flag}: no node matches {pattern!r} (nodes: {", ".join(names)})')
+        return hit
+
     for item in args.params_file or []:
         node, sep, file = item.partition('=')
         if not sep:
@@ -391,13 +397,7 @@ def load_graph(path: Path, args, run_dir: Optional[Path] = None) -> List[NodeSpe
         m = re.fullmatch(r'([A-Za-z*][A-Za-z0-9_*]*)\.([A-Za-z_][\w.]*)=(.*)', item)
         if not m:
             raise GraphError(f'--set {item!r}: expected NODE.PARAM=VALUE')
-        if '*' in m.group(1):  # a pattern: every node it matches (controller_*), at least one
-            hit = [sp for sp in specs if fnmatch.fnmatchcase(sp.name, m.group(1))]
-            if not hit:
-                raise GraphError(f'--set: no node matches {m.group(1)!r} (nodes: '
-                                 f'{", ".join(names)})')
-        else:
-            hit = [known(m.group(1), '--set')]
+        hit = matching(m.group(1), '--set') if '*' in m.group(1) else [known(m.group(1), '--set')]
         for spec in hit:
             value = yaml.safe_load(m.group(3)) if m.group(3) else ''
             old = spec.parameters.get(m.group(2))
@@ -409,11 +409,7 @@ def load_graph(path: Path, args, run_dir: Optional[Path] = None) -> List[NodeSpe
         if not sep or not nodes or not re.fullmatch(r'\d{1,2}', value) or int(value) > 19:
             raise GraphError(f'--nice {item!r}: expected NODE[,NODE...]=N with N from 0 to 19')
         for pattern in (n.strip() for n in nodes.split(',') if n.strip()):
-            hit = [sp for sp in specs if fnmatch.fnmatchcase(sp.name, pattern)]
-            if not hit:
-                raise GraphError(f'--nice: no node matches {pattern!r} (nodes: '
-                                 f'{", ".join(names)})')
-            for spec in hit:
+            for spec in matching(pattern, '--nice'):
                 spec.nice = int(value)
     if args.only:
         keep = [known(n.strip(), '--only') for n in args.only.split(',') if n.strip()]

@@ -46,20 +46,17 @@ def mimalloc_library() -> Optional[str]:
     return None
 
 
-def wanted(environ=None) -> str:
+def wanted() -> str:
     """The allocator asked for: ``mimalloc`` or ``glibc``; anything else is refused."""
-    choice = (os.environ if environ is None else environ).get(ENV, 'mimalloc').strip().lower()
+    choice = os.environ.get(ENV, 'mimalloc').strip().lower()
     if choice not in ('mimalloc', 'glibc'):
         raise ValueError(f'{ENV}={choice!r}: expected "mimalloc" or "glibc"')
     return choice
 
 
-def preload_env(environ, library: str) -> dict:
-    """``environ`` with ``library`` first in ``LD_PRELOAD`` (what was there is kept)."""
-    env = dict(environ)
-    before = env.get('LD_PRELOAD', '')
-    env['LD_PRELOAD'] = library + (':' + before if before else '')
-    return env
+def _preloading(library: str, ld_preload: Optional[str]) -> str:
+    """``LD_PRELOAD`` with ``library`` first (what was there is kept)."""
+    return library + (':' + ld_preload if ld_preload else '')
 
 
 def _library_for_this_process() -> Optional[str]:
@@ -86,7 +83,8 @@ def reexec_on_mimalloc() -> None:
         return
     sys.stdout.flush()
     sys.stderr.flush()
-    os.execve(sys.executable, [sys.executable] + argv[1:], preload_env(os.environ, library))
+    env = {**os.environ, 'LD_PRELOAD': _preloading(library, os.environ.get('LD_PRELOAD'))}
+    os.execve(sys.executable, [sys.executable] + argv[1:], env)
 
 
 @contextmanager
@@ -97,7 +95,7 @@ def children_on_mimalloc() -> Iterator[Optional[str]]:
     library = _library_for_this_process()
     before = os.environ.get('LD_PRELOAD')
     if library is not None and library not in (before or '').split(':'):
-        os.environ['LD_PRELOAD'] = preload_env(os.environ, library)['LD_PRELOAD']
+        os.environ['LD_PRELOAD'] = _preloading(library, before)
     try:
         yield library
     finally:
