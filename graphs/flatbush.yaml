@@ -60,12 +60,12 @@ nodes:
     # the day is over when the bridge exits: the graph shuts down; with --respawn a killed
     # bridge is respawned and resumes its newest snapshot (see docs/operations.md)
     required: true
-  - name: detector_${camera}
+  - name: detector_${camera_name}
     per_camera: "${vision}"
     package: ttcx_detector
     executable: detector_node
     params: [ttcx_detector/detector.yaml]
-    parameters: {camera_id: "${camera}", image_topic: "/ttcx/camera_${camera}/image",
+    parameters: {camera_id: "${camera}", image_topic: "/ttcx/camera_${camera_name}/image",
                  presets_from_twin: true, fps: "${render_fps}", origin_min: "${begin_min}",
                  interval_s: 60.0, use_sim_time: true}
   - name: predictor
@@ -93,7 +93,7 @@ nodes:
     parameters: {host: "${dashboard_host}", port: "${dashboard_port}",
                  token_file: "${dashboard_token_file}",
                  foxglove_port: "${dashboard_foxglove_port}"}
-  - name: controller_${camera}
+  - name: controller_${camera_name}
     per_camera: true
     package: ttcx_controller
     executable: controller_node

@@ -43,7 +43,7 @@ nodes:
     parameters: {host: "${dashboard_host}", port: "${dashboard_port}",
                  token_file: "${dashboard_token_file}",
                  foxglove_port: "${dashboard_foxglove_port}"}
-  - name: controller_${camera}
+  - name: controller_${camera_name}
     per_camera: true
     package: ttcx_controller
     executable: controller_node

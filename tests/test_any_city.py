@@ -3,6 +3,7 @@ any node starts, SUMO's outputs named in the user's .sumocfg go into the run fol
 folder is never written), bad input stops the launcher with exit 2 before anything starts; and
 per-camera nodes grouped in one process give the trace of one process per camera."""
 
+import gzip
 import hashlib
 import json
 from pathlib import Path
@@ -12,6 +13,7 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 from ttcx_core.metrics import trace_differences
+from ttcx_core.names import ros_token
 from ttcx_core.network import NetworkError
 
 import yaml
@@ -29,14 +31,25 @@ DETECTORS = """<additional>
 @pytest.fixture(scope='module')
 def user_scenario(tmp_path_factory):
     """A 3x3 grid as a user would bring it: detectors in an additional file, tripinfo and a log
-    named in the .sumocfg (relative to its folder)."""
+    named in the .sumocfg (relative to its folder), and, as OSM-made nets and public scenarios
+    have them, a gzip-compressed net and route file and junction ids that are not ROS names
+    (``j-A0``: a camera there is node ``controller_j_A0_<hash>``)."""
     from ttcx_sim_bridge.grid import make_grid
+    from ttcx_sim_bridge.sumo_scenario import sumo_binary
     folder = tmp_path_factory.mktemp('city')
     cfg = make_grid(3, folder, period=2.0, end_s=900.0)
-    lane = next(el.get('id') for el in ET.parse(cfg.with_name('grid3.net.xml')).iter('lane')
+    plain = cfg.with_name('grid3.net.xml')
+    subprocess.run([sumo_binary('netconvert'), '-s', str(plain), '--prefix.junction', 'j-',
+                    '-o', str(folder / 'grid3.net.xml.gz')], check=True, capture_output=True)
+    routes = cfg.with_name('grid3.rou.xml')
+    (folder / 'grid3.rou.xml.gz').write_bytes(gzip.compress(routes.read_bytes()))
+    lane = next(el.get('id') for el in ET.parse(plain).iter('lane')
                 if not el.get('id').startswith(':'))  # a normal (not internal) lane
+    plain.unlink()
+    routes.unlink()
     (folder / 'det.add.xml').write_text(DETECTORS.format(lane=lane))
-    text = cfg.read_text().replace(
+    text = cfg.read_text().replace('grid3.net.xml', 'grid3.net.xml.gz').replace(
+        'grid3.rou.xml', 'grid3.rou.xml.gz').replace(
         '  </input>', '    <additional-files value="det.add.xml"/>\n  </input>\n'
         '  <output>\n    <tripinfo-output value="tripinfo.xml"/>\n  </output>\n'
         '  <report>\n    <log value="sumo.log"/>\n  </report>')
@@ -69,6 +82,17 @@ def test_bad_scenarios_are_refused_with_the_reason(user_scenario, tmp_path):
     with pytest.raises(NetworkError, match='auto_cameras 10: .* has only 9 junctions that can '
                                            r'hold a camera \(of 9 junctions\)'):
         network_from_sumocfg(user_scenario, auto_cameras=10)
+    cut = user_scenario.with_name('cut.net.xml.gz')  # a download that stopped half-way
+    data = user_scenario.with_name('grid3.net.xml.gz').read_bytes()
+    cut.write_bytes(data[:len(data) // 2])
+    truncated = user_scenario.with_name('truncated.sumocfg')
+    truncated.write_text(user_scenario.read_text().replace('grid3.net.xml.gz', 'cut.net.xml.gz'))
+    try:
+        with pytest.raises(NetworkError, match='cut.net.xml.gz: cannot read the SUMO network'):
+            network_from_sumocfg(truncated)
+    finally:
+        cut.unlink()
+        truncated.unlink()
     missing = user_scenario.with_name('missing_add.sumocfg')
     missing.write_text(user_scenario.read_text().replace('det.add.xml', 'nowhere.add.xml'))
     try:
@@ -105,10 +129,11 @@ def test_the_launcher_learns_the_cameras_from_the_scenario_and_refuses_bad_input
         user_scenario, tmp_path):
     from ttcx_sim_bridge.sumo_import import network_from_sumocfg
     ids = [c.camera_id for c in network_from_sumocfg(user_scenario, auto_cameras=3).cameras]
+    assert all(c.startswith('j-') for c in ids)  # not ROS names: the nodes carry their tokens
     code, out = dry_run(tmp_path, '--arg', f'scenario={user_scenario}', '--arg', 'auto_cameras=3')
     assert code == 0, out
     assert sorted(w.split(':=')[1] for w in out.split() if w.startswith('__node:=controller_')) \
-        == sorted(f'controller_{c}' for c in ids)
+        == sorted(f'controller_{ros_token(c)}' for c in ids)
     assert "model='' (--arg model=... to choose)" in out  # no shipped forecaster for it
     bridge = (tmp_path / 'run/params/sumo_bridge.yaml').read_text()
     assert 'output_dir: ' + str(tmp_path / 'run/sumo') in bridge
@@ -116,7 +141,7 @@ def test_the_launcher_learns_the_cameras_from_the_scenario_and_refuses_bad_input
                         '--cameras', ids[1])  # --cameras narrows; the bridge waits for it only
     assert code == 0, out
     assert [w for w in out.split() if w.startswith('__node:=controller_')] == \
-        [f'__node:=controller_{ids[1]}']
+        [f'__node:=controller_{ros_token(ids[1])}']
     bridge = yaml.safe_load((tmp_path / 'run/params/sumo_bridge.yaml').read_text())
     assert bridge['sumo_bridge']['ros__parameters']['controllers'] == [ids[1]]
     bad = [(['--arg', 'auto_cameras=10'], 'has only 9 junctions that can hold a camera'),
@@ -127,7 +152,7 @@ def test_the_launcher_learns_the_cameras_from_the_scenario_and_refuses_bad_input
         code, out = dry_run(tmp_path, '--arg', f'scenario={user_scenario}', *extra, folder='bad')
         assert code == 2 and why in out, out
     missing = user_scenario.with_name('missing.sumocfg')
-    missing.write_text(user_scenario.read_text().replace('grid3.rou.xml', 'gone.rou.xml'))
+    missing.write_text(user_scenario.read_text().replace('grid3.rou.xml.gz', 'gone.rou.xml'))
     try:
         code, out = dry_run(tmp_path, '--arg', f'scenario={missing}', '--arg', 'auto_cameras=2',
                             folder='bad')
@@ -220,3 +245,40 @@ def test_a_day_of_a_scenario_repeats_its_routes_under_the_daily_profile(tmp_path
     assert float(stop.get('until')) - float(first.get('depart')) == pytest.approx(60.0)
     assert day_routes([routes], seed=4, out=tmp_path / 'again.rou.xml') == info  # seeded
     assert (tmp_path / 'again.rou.xml').read_text() == out.read_text()
+
+
+def test_a_users_scenario_keeps_its_own_routing_and_a_closure_still_diverts_it(
+        user_scenario, tmp_path):
+    """The twin sets no rerouting device and no teleport time of its own on a user's scenario
+    (its routes are the user's; SUMO 1.28 crashed rerouting a public scenario's buses every
+    minute); a closed link is still avoided by the vehicles already driving and by those that
+    depart after it closed."""
+    from ttcx_sim_bridge.sumo_import import load_scenario
+    from ttcx_sim_bridge.sumo_sim import SimConfig, SumoSim
+    cfg = tmp_path / 'own.sumocfg'
+    cfg.write_text(user_scenario.read_text().replace(
+        '  <time>', '  <processing>\n    <time-to-teleport value="120"/>\n  </processing>\n'
+        '  <time>').replace('value="grid3', f'value="{user_scenario.parent}/grid3').replace(
+        'value="det.add.xml"', f'value="{user_scenario.parent}/det.add.xml"'))
+    net, sumocfg, _ = load_scenario(str(cfg), auto_cameras=2)
+    sim = SumoSim(net, SimConfig(sumocfg=sumocfg, begin_s=0.0, end_s=600.0,
+                                 output_dir=str(tmp_path / 'out')))
+    cmd = sim.command()
+    assert not [o for o in cmd if o.startswith('--device.rerouting')]
+    assert '--time-to-teleport' not in cmd and '--collision.action' in cmd
+    sim.start()
+    try:
+        first = sim.advance()
+        busiest = net.links[int(np.argmax(first.volumes))]
+        sim.close_lanes(busiest.id)
+        for _ in range(4):
+            sim.advance()
+        edge = busiest.sumo_edges[0]
+        v = sim.sumo.vehicle
+        through = [vid for vid in v.getIDList()
+                   if edge in v.getRoute(vid)[v.getRouteIndex(vid) + 1:]]
+        departed_after = sim.total_departed
+    finally:
+        sim.close()
+    assert departed_after > 100  # vehicles kept departing on routes of their own
+    assert through == [], through  # none of them still plans to use the closed link

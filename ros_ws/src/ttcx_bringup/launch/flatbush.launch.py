@@ -21,6 +21,7 @@ from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, OpaqueFunction, Shutdown
 from launch_ros.actions import Node
 from launch_ros.parameter_descriptions import ParameterValue
+from ttcx_core.names import ros_token
 import yaml
 
 # the graph's args and their defaults (a launch argument each)
@@ -226,15 +227,15 @@ def _nodes(context):
             }),
         ]))
     for camera in _per_camera(a['vision'], cameras):
-        c = dict(a, camera=camera)
+        c = dict(a, camera=camera, camera_name=ros_token(camera))
         nodes.append(Node(
             package='ttcx_detector', executable='detector_node',
-            name='detector_{camera}'.format(**c), output='screen',
+            name='detector_{camera_name}'.format(**c), output='screen',
             parameters=[
                 _config('ttcx_detector', 'detector.yaml'),
                 _params({
                     'camera_id': c['camera'],
-                    'image_topic': '/ttcx/camera_{camera}/image'.format(**c),
+                    'image_topic': '/ttcx/camera_{camera_name}/image'.format(**c),
                     'presets_from_twin': True,
                     'fps': c['render_fps'],
                     'origin_min': c['begin_min'],
@@ -290,10 +291,10 @@ def _nodes(context):
             }),
         ]))
     for camera in cameras:
-        c = dict(a, camera=camera)
+        c = dict(a, camera=camera, camera_name=ros_token(camera))
         nodes.append(Node(
             package='ttcx_controller', executable='controller_node',
-            name='controller_{camera}'.format(**c), output='screen',
+            name='controller_{camera_name}'.format(**c), output='screen',
             parameters=[
                 _config('ttcx_controller', 'controller.yaml'),
                 _params({

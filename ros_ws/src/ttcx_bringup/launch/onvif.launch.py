@@ -19,6 +19,7 @@ from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, OpaqueFunction, Shutdown
 from launch_ros.actions import Node
 from launch_ros.parameter_descriptions import ParameterValue
+from ttcx_core.names import ros_token
 import yaml
 
 # the graph's args and their defaults (a launch argument each)
@@ -159,10 +160,10 @@ def _nodes(context):
             }),
         ]))
     for camera in cameras:
-        c = dict(a, camera=camera)
+        c = dict(a, camera=camera, camera_name=ros_token(camera))
         nodes.append(Node(
             package='ttcx_controller', executable='controller_node',
-            name='controller_{camera}'.format(**c), output='screen',
+            name='controller_{camera_name}'.format(**c), output='screen',
             parameters=[
                 _config('ttcx_controller', 'controller.yaml'),
                 _params({

@@ -26,6 +26,8 @@ Graph file::
       scenario: flatbush          #   (a value that is exactly "${name}" keeps the arg's type)
       seed: 0
     cameras: ["1", "2"]           # ${camera} for per_camera nodes; --cameras / --num-cameras
+                                  #   ${camera_name}: the id as it may appear in ROS names
+                                  #   (node and topic names: ttcx_core.names.ros_token)
     use_sim_time: false
     nodes:
       - name: network             # node name (also its process and log prefix)
@@ -40,7 +42,7 @@ Graph file::
         respawn_delay: 0.25       # seconds before the first respawn, doubled for each next one
         nice: 0                   # 1-19: below the other nodes when the CPU is short (an
                                   # observer: monitor, dashboard); --no-nice ignores it
-      - name: controller_${camera}
+      - name: controller_${camera_name}
         per_camera: true          # one instance per camera; or a string of comma-separated
         ...                       #   camera ids, e.g. "${vision}" ("all"; "" = no instance)
 """
@@ -62,7 +64,7 @@ import threading
 import time
 from typing import Dict, List, Optional
 
-from ttcx_core.names import ENV_EXECUTOR, ENV_EXIT_NOTE, ENV_TEARDOWN_GRACE_S
+from ttcx_core.names import ENV_EXECUTOR, ENV_EXIT_NOTE, ENV_TEARDOWN_GRACE_S, ros_token
 from ttcx_core.security import security_problem
 import yaml
 
@@ -124,7 +126,7 @@ class NodeSpec:
     required: bool = False
     respawn: bool = False
     respawn_delay: float = RESPAWN_DELAY_S
-    template: str = ''  # a per-camera node: its graph name (controller_${camera})
+    template: str = ''  # a per-camera node: its graph name (controller_${camera_name})
     members: List['NodeSpec'] = field(default_factory=list)  # a node group: its nodes
     group_executor: str = 'events'  # a node group's executor: events | single
     nice: int = 0  # 0-19: its scheduling priority below the others' (lower_priority)
@@ -346,15 +348,18 @@ def load_graph(path: Path, args, run_dir: Optional[Path] = None) -> List[NodeSpe
             raise GraphError(f'{where}.nice: {nice!r} is not an integer from 0 to 19')
         if getattr(args, 'no_nice', False):
             nice = 0
-        instances = [{'camera': c} for c in per_camera(raw.get('per_camera', False), cameras,
-                                                      env, f'{where}.per_camera')]
+        instances = [{'camera': c, 'camera_name': ros_token(c)}
+                     for c in per_camera(raw.get('per_camera', False), cameras, env,
+                                         f'{where}.per_camera')]
         if not raw.get('per_camera'):
             instances = [{}]
         for inst in instances:
             e = dict(env, **inst)
             name = _subst(raw['name'], e)
             if not re.fullmatch(r'[A-Za-z][A-Za-z0-9_]*', name):
-                raise GraphError(f'{where}.name: {name!r} is not a valid ROS node name')
+                hint = (' (a camera id in a node name: write ${camera_name}, the id as a ROS '
+                        'name)') if '${camera}' in raw['name'] else ''
+                raise GraphError(f'{where}.name: {name!r} is not a valid ROS node name{hint}')
             exe = find_executable(raw['package'], raw['executable'])
             params = [resolve_params_file(_subst(p, e), path.parent)
                       for p in raw.get('params', [])]
@@ -420,15 +425,16 @@ def load_graph(path: Path, args, run_dir: Optional[Path] = None) -> List[NodeSpe
 def group_specs(specs: List[NodeSpec], groups: List[str],
                 executor: str = 'single') -> List[NodeSpec]:
     """``--group controller`` (or ``controller:25``): the per-camera nodes of the graph's
-    ``controller_${camera}`` run as one process (or one per 25 cameras) with one executor,
+    ``controller_${camera_name}`` run as one process (or one per 25 cameras) with one executor,
     ``ttcx_bringup``'s ``node_group``; every member keeps its name and parameters.
     ``executor``: single, or events (rclpy's experimental EventsExecutor, see node_group)."""
     for item in groups or []:
         base, _, size = item.partition(':')
-        template = f'{base}_${{camera}}'
-        members = [s for s in specs if s.template == template]
+        template = f'{base}_${{camera_name}}'
+        members = [s for s in specs if s.template in (template, f'{base}_${{camera}}')]
         if not members:
-            have = sorted({s.template.replace('_${camera}', '') for s in specs if s.template})
+            have = sorted({re.sub(r'_\$\{camera(_name)?\}$', '', s.template)
+                           for s in specs if s.template})
             raise GraphError(f'--group {item!r}: no per-camera node {template!r} in the run '
                              f'(per-camera nodes: {", ".join(have) or "none"})')
         try:

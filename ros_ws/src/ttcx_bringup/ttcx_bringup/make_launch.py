@@ -174,6 +174,7 @@ class Writer:
         self.emit(f'from launch.actions import {", ".join(sorted(actions))}',
                   'from launch_ros.actions import Node',
                   'from launch_ros.parameter_descriptions import ParameterValue',
+                  'from ttcx_core.names import ros_token',
                   'import yaml', '')
         self.emit("# the graph's args and their defaults (a launch argument each)",
                   'DEFAULTS = {')
@@ -328,7 +329,7 @@ class Writer:
             indent = '    '
             env, known = 'a', base
             if each:
-                indent, env, known = '        ', 'c', base + ['camera']
+                indent, env, known = '        ', 'c', base + ['camera', 'camera_name']
                 if each is True:
                     self.emit('    for camera in cameras:')
                 elif isinstance(each, str):
@@ -336,7 +337,7 @@ class Writer:
                               'cameras):')
                 else:
                     raise GenerateError(f'{where}.per_camera: true, false or a string')
-                self.emit('        c = dict(a, camera=camera)')
+                self.emit('        c = dict(a, camera=camera, camera_name=ros_token(camera))')
             parameters = dict(raw.get('parameters') or {})
             if use_sim_time:
                 parameters.setdefault('use_sim_time', True)

@@ -5,6 +5,8 @@ No rclpy here: pure code (the recorder's bag format, fuzzers, tests) uses the na
 """
 
 from dataclasses import dataclass
+import hashlib
+import re
 
 NS = '/ttcx'
 TOPIC_NETWORK = f'{NS}/network'  # ttcx_msgs/NetworkDescription, latched
@@ -22,14 +24,35 @@ TOPIC_CLOCK = '/clock'  # rosgraph_msgs/Clock, the twin's simulated time (or a r
 TOPIC_DIAGNOSTICS = '/diagnostics'  # diagnostic_msgs/DiagnosticArray, every node (NodeHealth)
 
 
+def ros_token(camera_id: str) -> str:
+    """A camera id as it appears in ROS names (node names, topic names): the id itself when it
+    is letters and digits, single underscores between them (``"1"``, ``"A0"``, ``"cluster_1"``);
+    otherwise each run of other characters replaced by one ``_`` and 6 hex digits of the id's
+    SHA-1 appended, so that two ids never share a token (SUMO's ``"2084-A"`` ->
+    ``"2084_A_fe6d4f"``; OSM-made nets are full of ``-``, ``#`` and ``.``). No ``__``: rcl reads
+    it as the start of a special token (``__node``) and refuses the remap rule. Messages carry
+    the id itself."""
+    camera_id = str(camera_id)
+    if re.fullmatch(r'[A-Za-z0-9]+(?:_[A-Za-z0-9]+)*', camera_id):
+        return camera_id
+    digest = hashlib.sha1(camera_id.encode()).hexdigest()[:6]
+    clean = re.sub(r'[^A-Za-z0-9]+', '_', camera_id).strip('_')
+    return f'{clean}_{digest}' if clean else digest
+
+
 def topic_camera_image(camera_id: str) -> str:
     """sensor_msgs/Image: a (rendered or real) camera's frames."""
-    return f'{NS}/camera_{camera_id}/image'
+    return f'{NS}/camera_{ros_token(camera_id)}/image'
+
+
+def topic_camera_debug_image(camera_id: str) -> str:
+    """sensor_msgs/Image: a detector's annotated frames (its ``debug_image`` parameter)."""
+    return f'{NS}/camera_{ros_token(camera_id)}/debug_image'
 
 
 def topic_render_truth(camera_id: str) -> str:
     """ttcx_msgs/CameraObservation: the exact crossings of a rendered camera's view per step."""
-    return f'{NS}/camera_{camera_id}/render_truth'
+    return f'{NS}/camera_{ros_token(camera_id)}/render_truth'
 
 
 # environment variables the launcher sets for the nodes' teardown watchdog (ttcx_core.ros.ros_io)

@@ -10,6 +10,7 @@ import hashlib
 import json
 import math
 from pathlib import Path
+import re
 from typing import Dict, List, Mapping, Sequence, Tuple
 
 import numpy as np
@@ -148,7 +149,8 @@ def validate(net: Network) -> None:
         key = f'links.{link.id}'
         if link.id in link_ids:
             raise NetworkError(f'{key}: duplicate link id')
-        if link.id.split('#')[0] != f'{link.from_node}-{link.to_node}':
+        base = f'{link.from_node}-{link.to_node}'
+        if link.id != base and not re.fullmatch(re.escape(base) + r'#\d+', link.id):
             raise NetworkError(f'{key}: id must be "from-to" ({link.from_node}-{link.to_node}), '
                                'with "#k" for the k-th parallel link')
         for end in (link.from_node, link.to_node):
@@ -206,6 +208,37 @@ def _number(value, where: str) -> float:
     return float(value)
 
 
+def link_ends(lid: str, node_ids, where: str = '') -> Tuple[str, str]:
+    """(from, to) of a link id ``"from-to"`` (``"from-to#k"``: the k-th parallel link) whose node
+    ids may themselves hold ``-`` or ``#`` (SUMO's ``cluster_1_2_#2more``, OSM's ``-4711``): the
+    one split at a ``-`` whose two sides are nodes of ``node_ids``; none or several is an error
+    naming the id."""
+    where = where or f'links.{lid}'
+    found = []
+    for i, ch in enumerate(lid):
+        if ch != '-':
+            continue
+        a, rest = lid[:i], lid[i + 1:]
+        if a not in node_ids:
+            continue
+        m = re.fullmatch(r'(.+)#\d+', rest)
+        for b in {rest} | ({m.group(1)} if m else set()):
+            if b in node_ids:
+                found.append((a, b))
+    if len(found) > 1:
+        raise NetworkError(f'{where}: ambiguous link id: it reads as '
+                           + ' or '.join(f'{a!r} -> {b!r}' for a, b in found))
+    parts = lid.split('-')
+    if not found and len(parts) == 2 and all(parts):  # plain ids: name the end that is missing
+        for end in (parts[0], re.sub(r'#\d+$', '', parts[1])):
+            if end not in node_ids:
+                raise NetworkError(f'{where}: node {end!r} is not a node of the network')
+    if not found:
+        raise NetworkError(f'{where}: link ids are "from-to" ids of two nodes of the network, '
+                           'e.g. "1-2" ("1-2#2" for a second parallel link)')
+    return found[0]
+
+
 def network_from_dict(data: Mapping, source: str = '<dict>') -> Network:
     """Build a validated :class:`Network` from the YAML structure documented in
     ``scenarios/flatbush/network.yaml``."""
@@ -236,13 +269,7 @@ def network_from_dict(data: Mapping, source: str = '<dict>') -> Network:
         spec = spec or {}
         if not isinstance(spec, Mapping):
             raise NetworkError(f'{where}: expected a mapping')
-        parts = lid.split('-')
-        if len(parts) != 2 or not all(parts):
-            raise NetworkError(f'{where}: link ids are "from-to" node ids, e.g. "1-2"')
-        a, b = parts
-        for end in (a, b):
-            if end not in pos:
-                raise NetworkError(f'{where}: node {end!r} is not a node of the network')
+        a, b = link_ends(lid, pos, where)
         if 'length_m' in spec:
             length = _number(spec['length_m'], where + '.length_m')
         else:

@@ -102,7 +102,7 @@ class Detector(Node):
             self.get_logger().fatal(f'detector backend: {e}')
             raise SystemExit(2) from e
         self.pub_debug = self.create_publisher(
-            Image, ros_io.NS + f'/camera_{self.camera_id}/debug_image', qos_profile_sensor_data) \
+            Image, ros_io.topic_camera_debug_image(self.camera_id), qos_profile_sensor_data) \
             if self.get_parameter('debug_image').value else None
         # created before the image subscription: when a state change and frames are both
         # waiting, the executor takes the state first (frames after a slew use the new preset)

@@ -69,3 +69,52 @@ def test_the_twin_runs_a_users_sumocfg(grid):
         sim.close()
     assert sum(m.volumes.sum() for m in steps) > 0
     assert np.isfinite(steps[-1].travel_times).all()
+
+
+NET = """<net>
+  <junction id="c_1_#2more" type="traffic_light" x="0" y="0"/>
+  <junction id="n-1" type="priority" x="0" y="100"/>
+  <junction id="s-1" type="priority" x="0" y="-100"/>
+  <junction id="e" type="priority" x="100" y="0"/>
+  <junction id=":c_1_#2more_0" type="internal" x="0" y="0"/>
+  <edge id=":c_0" function="internal"><lane id=":c_0_0" speed="9" length="5"/></edge>
+  <edge id="road" from="n-1" to="c_1_#2more"><lane id="road_0" allow="pedestrian" speed="2"
+    length="100"/><lane id="road_1" speed="13.9" length="100"/></edge>
+  <edge id="back" from="c_1_#2more" to="n-1"><lane id="back_0" disallow="pedestrian bicycle"
+    speed="13.9" length="100"/></edge>
+  <edge id="bus" from="c_1_#2more" to="s-1"><lane id="bus_0" allow="bus" speed="13.9"
+    length="100"/></edge>
+  <edge id="path" from="s-1" to="c_1_#2more"><lane id="path_0" allow="pedestrian bicycle"
+    speed="5" length="100"/></edge>
+  <edge id="tram" from="c_1_#2more" to="e"><lane id="tram_0" allow="tram rail_urban" speed="14"
+    length="100"/></edge>
+  <edge id="zone" from="e" to="c_1_#2more"><lane id="zone_0" allow="pedestrian delivery"
+    speed="2" length="100"/></edge>
+  <edge id="nocars" from="e" to="s-1"><lane id="nocars_0" disallow="passenger private taxi bus
+    coach truck trailer evehicle hov" speed="9" length="100"/></edge>
+</net>
+"""
+
+
+def test_only_road_edges_become_links_and_junction_ids_keep_their_dashes_and_hashes(tmp_path):
+    """As OSM-made nets have them: footpaths, cycle tracks, tram tracks and a pedestrian zone
+    open to deliveries are no links; a road with a sidewalk lane is one (its lane count is
+    SUMO's, which closures index); ids with "-" and "#" read back unambiguously."""
+    from ttcx_core.network import link_ends
+    (tmp_path / 'osm.net.xml').write_text(NET)
+    cfg = tmp_path / 'osm.sumocfg'
+    cfg.write_text('<configuration><input><net-file value="osm.net.xml"/></input>'
+                   '</configuration>')
+    net = network_from_sumocfg(cfg)
+    assert {lk.sumo_edges[0]: lk.id for lk in net.links} == {
+        'road': 'n-1-c_1_#2more', 'back': 'c_1_#2more-n-1', 'bus': 'c_1_#2more-s-1'}
+    assert next(lk for lk in net.links if lk.sumo_edges == ('road',)).lanes == 2
+    assert {n.id for n in net.nodes} == {'c_1_#2more', 'n-1', 's-1'}  # e: only paths and tracks
+    nodes = {n.id for n in net.nodes}
+    assert link_ends('n-1-c_1_#2more', nodes) == ('n-1', 'c_1_#2more')
+    assert link_ends('n-1-c_1_#2more#2', nodes) == ('n-1', 'c_1_#2more')
+    with pytest.raises(NetworkError, match='ids of two nodes'):
+        link_ends('n-1-e', nodes)
+    with pytest.raises(NetworkError, match="ambiguous link id: it reads as 'a' -> 'b-c' or "
+                                           "'a-b' -> 'c'"):
+        link_ends('a-b-c', {'a', 'b-c', 'a-b', 'c'})

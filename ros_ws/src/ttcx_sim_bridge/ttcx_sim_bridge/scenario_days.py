@@ -25,6 +25,7 @@ import xml.etree.ElementTree as ET
 import numpy as np
 
 from .demand import HOURLY_PROFILE
+from .sumo_import import parse_xml
 
 DAY_S = 86400.0
 MOVERS = ('vehicle', 'trip', 'person', 'personFlow', 'flow', 'container', 'containerFlow')
@@ -56,7 +57,7 @@ def _depart(el) -> Optional[float]:
 def route_span(route_files: List[Path]) -> RouteSpan:
     lo, hi, n = math.inf, -math.inf, 0
     for f in route_files:
-        for el in ET.parse(f).getroot():
+        for el in parse_xml(f).getroot():
             if el.tag in MOVERS:
                 d = _depart(el)
                 if d is not None:
@@ -113,7 +114,7 @@ def day_routes(route_files: List[Path], seed: int, out: Path, begin_s: float = 0
     factor = max(0.5, rng.normal(1.0, day_sigma))
     defs, movers = [], []
     for f in route_files:
-        for el in ET.parse(f).getroot():
+        for el in parse_xml(f).getroot():
             if el.tag in MOVERS:
                 if _depart(el) is not None:
                     movers.append(el)

@@ -12,18 +12,57 @@ links from the SUMO network, and place cameras from a YAML file or automatically
 """
 
 from collections import Counter, defaultdict
+import gzip
 from pathlib import Path
-from typing import Dict, List, Optional, Tuple
+from typing import Dict, Iterator, List, Optional, Tuple
 import xml.etree.ElementTree as ET
 
 from ttcx_core.network import Camera, Link, Network, NetworkError, Node, Orientation
 import yaml
 
 
+# -- SUMO's XML, plain or gzip-compressed -----------------------------------------------------
+# SUMO reads any of its input files gzip-compressed (``city.net.xml.gz``, ``trips.rou.xml.gz``):
+# it looks at the content, not the name, and so do these.
+GZIP_MAGIC = b'\x1f\x8b'
+
+
+def open_xml(path: Path):
+    """A binary file object of a SUMO XML file, decompressed when it is gzip (by its first two
+    bytes, as SUMO decides)."""
+    f = open(path, 'rb')
+    if f.read(2) == GZIP_MAGIC:
+        f.close()
+        return gzip.open(path, 'rb')
+    f.seek(0)
+    return f
+
+
+def parse_xml(path: Path) -> ET.ElementTree:
+    """``ET.parse`` of a plain or gzip-compressed SUMO file (errors: ``OSError`` for a truncated
+    gzip, ``ET.ParseError`` for bad XML)."""
+    with open_xml(path) as f:
+        return ET.parse(f)
+
+
+def iter_xml(path: Path) -> Iterator[ET.Element]:
+    """The elements of a plain or gzip-compressed SUMO file as each one ends
+    (``ET.iterparse``'s ``end`` events), without holding the whole file."""
+    with open_xml(path) as f:
+        for _, el in ET.iterparse(f):
+            yield el
+
+
+def plain_name(path: Path) -> str:
+    """A file's name without ``.gz``: what a decompressed copy of it is called."""
+    name = Path(path).name
+    return name[:-3] if name.endswith('.gz') else name
+
+
 def _cfg_root(cfg: Path):
     try:
-        return ET.parse(cfg).getroot()
-    except (OSError, ET.ParseError) as e:
+        return parse_xml(cfg).getroot()
+    except (OSError, EOFError, ET.ParseError) as e:
         raise NetworkError(f'{cfg}: cannot read the SUMO configuration: {e}') from e
 
 
@@ -51,6 +90,13 @@ def sumocfg_inputs(cfg: Path) -> Dict[str, List[Path]]:
             if not f.is_file():
                 raise NetworkError(f'{cfg}: {key} {f} not found')
     return files
+
+
+def sumocfg_options(cfg: Path) -> Dict[str, str]:
+    """Every option a .sumocfg sets ({name: value}, sections flattened: ``time-to-teleport``,
+    ``device.rerouting.period``, ...)."""
+    return {opt.tag: opt.get('value', '') for section in _cfg_root(Path(cfg)) for opt in section
+            if isinstance(opt.tag, str)}
 
 
 def sumocfg_files(cfg: Path) -> Tuple[Path, List[Path]]:
@@ -114,7 +160,10 @@ def redirect_outputs(cfg: Path, out_dir: Path) -> Tuple[List[str], Dict[str, str
     if additional:
         rewritten = []
         for f in additional:
-            tree = ET.parse(f)
+            try:
+                tree = parse_xml(f)
+            except (OSError, EOFError, ET.ParseError) as e:
+                raise NetworkError(f'{cfg}: additional-files {f}: cannot read it: {e}') from e
             changed = False
             for el in tree.getroot().iter():
                 for attr in ('file', 'output', 'href'):
@@ -128,7 +177,7 @@ def redirect_outputs(cfg: Path, out_dir: Path) -> Tuple[List[str], Dict[str, str
                         el.set(attr, str((f.parent / value).resolve()))
                         changed = True
             if changed:
-                dest = out_dir / 'inputs' / f.name
+                dest = out_dir / 'inputs' / plain_name(f)  # written uncompressed
                 dest.parent.mkdir(parents=True, exist_ok=True)
                 tree.write(dest, encoding='unicode')
                 rewritten.append(str(dest))
@@ -140,22 +189,43 @@ def redirect_outputs(cfg: Path, out_dir: Path) -> Tuple[List[str], Dict[str, str
     return opts, moved
 
 
+# vehicle classes of road traffic, the traffic a camera of the network counts: an edge none of
+# whose lanes allows one of them (a footpath, a cycle track, tram or rail tracks, a pedestrian
+# zone open to deliveries only) is not a link (SUMO's permission model: a lane's ``allow`` list,
+# or every class but its ``disallow`` list, or every class)
+ROAD_CLASSES = frozenset({'passenger', 'private', 'taxi', 'bus', 'coach', 'truck', 'trailer',
+                          'evehicle', 'hov'})
+
+
+def _lane_allows_road_traffic(lane) -> bool:
+    allow, disallow = lane.get('allow'), lane.get('disallow')
+    if allow is not None:
+        classes = set(allow.split())
+        return 'all' in classes or bool(classes & ROAD_CLASSES)
+    if disallow is not None:
+        classes = set(disallow.split())
+        return 'all' not in classes and not ROAD_CLASSES <= classes
+    return True
+
+
 def read_sumo_net(net_file: Path):
     """:return: (junctions {id: (type, x, y)},
-        edges [(edge id, from, to, lanes, speed, length)])"""
+        edges [(edge id, from, to, lanes, speed, length)]) of the road edges: those with a lane
+        that allows road traffic (:data:`ROAD_CLASSES`); ``lanes`` counts all of their lanes
+        (a lane index of a closure is SUMO's)"""
     junctions, edges = {}, []
     try:
-        for _, el in ET.iterparse(str(net_file)):
+        for el in iter_xml(net_file):
             if el.tag == 'junction' and el.get('type') != 'internal':
                 junctions[el.get('id')] = (el.get('type'), float(el.get('x')),
                                            float(el.get('y')))
             elif el.tag == 'edge' and el.get('function') not in ('internal', 'crossing',
                                                                  'walkingarea'):
-                lanes = el.findall('lane')
-                if lanes:
+                lanes = el.findall('lane')  # all of them: closures index SUMO's lanes
+                if any(_lane_allows_road_traffic(lane) for lane in lanes):
                     edges.append((el.get('id'), el.get('from'), el.get('to'), len(lanes),
                                   float(lanes[0].get('speed')), float(lanes[0].get('length'))))
-    except (OSError, ET.ParseError) as e:
+    except (OSError, EOFError, ET.ParseError) as e:
         raise NetworkError(f'{net_file}: cannot read the SUMO network: {e}') from e
     return junctions, edges
 
@@ -196,10 +266,13 @@ def route_traffic(route_files: List[Path]) -> Counter:
     """Vehicles per edge over the explicit routes of the route files."""
     use = Counter()
     for rf in route_files:
-        for _, el in ET.iterparse(str(rf)):
-            if el.tag == 'route' and el.get('edges'):
-                for e in el.get('edges').split():
-                    use[e] += 1
+        try:
+            for el in iter_xml(rf):
+                if el.tag == 'route' and el.get('edges'):
+                    for e in el.get('edges').split():
+                        use[e] += 1
+        except (OSError, EOFError, ET.ParseError) as e:
+            raise NetworkError(f'{rf}: cannot read the route file: {e}') from e
     return use
 
 
@@ -216,7 +289,7 @@ def cameras_from_yaml(path: Path, links: List[Link]) -> List[Camera]:
     stub = {'name': 'import', 'nodes': {n: {'kind': 'intersection', 'x': 0.0, 'y': 0.0}
                                         for n in nodes},
             'links': {lid: {'lanes': lk.lanes, 'length_m': lk.length_m}
-                      for lid, lk in by_id.items() if '#' not in lid},
+                      for lid, lk in by_id.items()},
             'cameras': data['cameras']}
     try:
         return list(network_from_dict(stub, str(path)).cameras)

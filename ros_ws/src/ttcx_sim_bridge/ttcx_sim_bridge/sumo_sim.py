@@ -36,10 +36,12 @@ _VAR_SPEED = 0x11
 def net_edges(net_file: Path) -> set:
     """Ids of the normal (non-internal) edges of a SUMO .net.xml, read without starting SUMO."""
     import xml.etree.ElementTree as ET
+
+    from .sumo_import import iter_xml
     try:
-        return {e.get('id') for _, e in ET.iterparse(str(net_file))
+        return {e.get('id') for e in iter_xml(net_file)
                 if e.tag == 'edge' and e.get('function') != 'internal'}
-    except (OSError, ET.ParseError) as err:
+    except (OSError, EOFError, ET.ParseError) as err:
         raise SimError(f'cannot read SUMO network {net_file}: {err}') from err
 
 
@@ -128,11 +130,23 @@ class SumoSim:
     # -- life cycle ---------------------------------------------------------------------------
     def command(self) -> List[str]:
         c = self.config
+        # the twin's traffic model; a user's .sumocfg keeps its own (below)
+        model = {'time-to-teleport': f'{c.time_to_teleport_s:.0f}', 'collision.action': 'warn',
+                 'device.rerouting.probability': '1',
+                 'device.rerouting.period': f'{c.rerouting_period_s:.0f}',
+                 'device.rerouting.pre-period': '0'}
         if c.sumocfg:
-            from .sumo_import import sumocfg_files
-            from .sumo_import import redirect_outputs
+            from .sumo_import import redirect_outputs, sumocfg_files, sumocfg_options
             self.net_file = sumocfg_files(Path(c.sumocfg))[0]
             cmd = [sumo_binary('sumo'), '-c', str(c.sumocfg)]
+            # a user's scenario routes its vehicles as it says (routes from duarouter or a
+            # calibration stay theirs): no rerouting device (periodic rerouting of every vehicle
+            # also crashed SUMO 1.28 on a public scenario's buses with stops: std::bad_alloc);
+            # closures reroute the vehicles concerned (_reroute_around, _route_departures);
+            # its own teleport and collision settings win over the twin's
+            mine = sumocfg_options(Path(c.sumocfg))
+            model = {k: v for k, v in model.items()
+                     if not k.startswith('device.rerouting') and k not in mine}
             # the outputs the user's configuration names go to the run folder, never theirs
             out = Path(c.output_dir) if c.output_dir else self.work_dir / 'sumo_output'
             extra, self.redirected = redirect_outputs(Path(c.sumocfg), out)
@@ -147,14 +161,12 @@ class SumoSim:
                 self.routes_file = self.work_dir / f'routes_seed{c.seed}.rou.xml'
                 self.routes_file.write_text(routes_xml(demand, c.begin_s, c.end_s))
             cmd = [sumo_binary('sumo'), '-n', str(self.net_file), '-r', str(self.routes_file)]
+        for name, value in model.items():
+            cmd += [f'--{name}', value]
         cmd += ['--begin', f'{c.begin_s:.0f}', '--end', f'{c.end_s:.0f}',
                 '--step-length', f'{c.sim_step_s}', '--seed', str(c.seed),
-                '--device.rerouting.probability', '1',
-                '--device.rerouting.period', f'{c.rerouting_period_s:.0f}',
-                '--device.rerouting.pre-period', '0',
-                '--time-to-teleport', f'{c.time_to_teleport_s:.0f}',
                 '--no-step-log', 'true', '--no-warnings', 'true',
-                '--duration-log.disable', 'true', '--collision.action', 'warn',
+                '--duration-log.disable', 'true',
                 # a closure can cut an OD pair completely (closing 1-2 leaves 71 no way to 12):
                 # such a vehicle cannot be routed when it departs; SUMO drops it instead of
                 # aborting, and the twin counts it (unroutable)
@@ -272,6 +284,8 @@ class SumoSim:
                 raise SimError(f'SUMO failed at t={self.time_s:.0f} s: {e}') from e
             if self._pending:
                 self._apply_pending()
+            if self.closed and c.sumocfg:  # no rerouting device: departures avoid closures
+                self._route_departures()
             if on_substep is not None:
                 on_substep(self.time_s)
             teleports += sim.getStartingTeleportNumber()
@@ -373,14 +387,26 @@ class SumoSim:
         else:
             self.closed.pop(link_id, None)
 
-    def _reroute_around(self, edge: str):
-        """Reroute vehicles whose remaining route uses the closed ``edge``. One that cannot reach
-        its destination any more (e.g. already on the only approach) is sent to the nearest exit
-        it can still reach, as a driver would turn off, instead of stalling at the junction."""
+    def _route_departures(self):
+        """A user's scenario (no rerouting device): the vehicles that departed in this SUMO step
+        with a route through a fully closed link are rerouted around it."""
+        departed = self.sumo.simulation.getDepartedIDList()
+        if not departed:
+            return
+        for lid, lanes in list(self.closed.items()):
+            i = self.index[lid]
+            if len(lanes) >= self.lanes[i] and self.edges[i] not in self._pending:
+                self._reroute_around(self.edges[i], departed)
+
+    def _reroute_around(self, edge: str, vehicles: Optional[Sequence[str]] = None):
+        """Reroute vehicles (``vehicles``, default: all in the net) whose remaining route uses
+        the closed ``edge``. One that cannot reach its destination any more (e.g. already on the
+        only approach) is sent to the nearest exit it can still reach, as a driver would turn
+        off, instead of stalling at the junction."""
         v = self.sumo.vehicle
         exits = [lk.sumo_edges[0] if lk.sumo_edges else lk.id for lk in self.net.links
                  if self._is_boundary(lk.to_node)]
-        for vid in v.getIDList():
+        for vid in (v.getIDList() if vehicles is None else vehicles):
             route = v.getRoute(vid)
             at = v.getRouteIndex(vid)
             if edge not in route[at + 1:]:
