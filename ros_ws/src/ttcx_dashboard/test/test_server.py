@@ -226,6 +226,7 @@ BAD = [  # (path, body, token, content type, status)
     ('/api/tilt', {'camera_id': '1', 'orientation': True}, TOKEN, 'application/json', 400),
     ('/api/tilt', {'camera_id': '1', 'orientation': 2 ** 40}, TOKEN, 'application/json', 400),
     ('/api/tilt', {'camera_id': '', 'orientation': 1}, TOKEN, 'application/json', 400),
+    ('/api/tilt', {'camera_id': 'c' * 513, 'orientation': 1}, TOKEN, 'application/json', 400),
     ('/api/tilt', {'camera_id': '1', 'orientation': 1}, TOKEN, 'text/plain', 415),
     ('/api/tilt', b'x' * 5000, TOKEN, 'application/json', 413),
     ('/api/incident', {'link_id': '1-2', 'duration_s': float('nan')}, TOKEN,
@@ -250,6 +251,15 @@ def test_malformed_or_unauthorised_requests_get_4xx_and_change_nothing(served, p
     timed = {'clock', 'last_message_age_s', 'stale'}  # what time alone changes
     assert {k: v for k, v in after.items() if k not in timed} == \
         {k: v for k, v in before.items() if k not in timed}
+
+
+def test_the_long_ids_of_a_real_citys_joined_junctions_are_accepted():
+    from ttcx_dashboard.server import incident_request, tilt_request
+    junction = 'cluster_' + '_'.join(str(1000000000 + k) for k in range(13)) + '_#4more'
+    assert len(junction) >= 148  # as long as the public TAVF-Hamburg net's longest
+    assert tilt_request({'camera_id': junction, 'orientation': 1})['camera_id'] == junction
+    link = f'{junction}-{junction}2'
+    assert incident_request({'link_id': link, 'duration_s': 60})['link_id'] == link
 
 
 def test_other_methods_and_unknown_pages_are_refused(served):

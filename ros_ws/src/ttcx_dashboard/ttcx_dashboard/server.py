@@ -89,10 +89,15 @@ def _fields(body: Dict, required: Dict[str, type], optional: Dict[str, type]) ->
     return out
 
 
+# the longest id a request may name: SUMO's joined junctions of a real city are long (the
+# public TAVF-Hamburg net has junction ids of 148 characters; a link id holds two of them)
+MAX_ID = 512
+
+
 def tilt_request(body) -> Dict:
     f = _fields(body, {'camera_id': str, 'orientation': int}, {})
-    if not 0 < len(f['camera_id']) <= 64:
-        raise BadRequest(400, 'field camera_id: 1 to 64 characters')
+    if not 0 < len(f['camera_id']) <= MAX_ID:
+        raise BadRequest(400, f'field camera_id: 1 to {MAX_ID} characters')
     if not -2 ** 31 <= f['orientation'] < 2 ** 31:
         raise BadRequest(400, 'field orientation: out of the int32 range')
     return f
@@ -101,8 +106,8 @@ def tilt_request(body) -> Dict:
 def incident_request(body) -> Dict:
     f = _fields(body, {'link_id': str, 'duration_s': float},
                 {'lanes': list, 'start_s': float})
-    if not 0 < len(f['link_id']) <= 64:
-        raise BadRequest(400, 'field link_id: 1 to 64 characters')
+    if not 0 < len(f['link_id']) <= MAX_ID:
+        raise BadRequest(400, f'field link_id: 1 to {MAX_ID} characters')
     lanes = f.get('lanes', [])
     if len(lanes) > 64 or not all(isinstance(x, int) and not isinstance(x, bool)
                                   and 0 <= x < 2 ** 31 for x in lanes):
