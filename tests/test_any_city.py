@@ -47,10 +47,10 @@ def user_scenario(tmp_path_factory):
                 if not el.get('id').startswith(':'))  # a normal (not internal) lane
     plain.unlink()
     routes.unlink()
-    (folder / 'det.add.xml').write_text(DETECTORS.format(lane=lane))
+    (folder / 'det.add.xml.gz').write_bytes(gzip.compress(DETECTORS.format(lane=lane).encode()))
     text = cfg.read_text().replace('grid3.net.xml', 'grid3.net.xml.gz').replace(
         'grid3.rou.xml', 'grid3.rou.xml.gz').replace(
-        '  </input>', '    <additional-files value="det.add.xml"/>\n  </input>\n'
+        '  </input>', '    <additional-files value="det.add.xml.gz"/>\n  </input>\n'
         '  <output>\n    <tripinfo-output value="tripinfo.xml"/>\n  </output>\n'
         '  <report>\n    <log value="sumo.log"/>\n  </report>')
     cfg.write_text(text)
@@ -68,7 +68,7 @@ def test_outputs_named_by_a_sumocfg_are_sent_into_the_run_folder(user_scenario, 
     assert opts[opts.index('--tripinfo-output') + 1] == str(tmp_path / 'out/tripinfo.xml')
     assert opts[opts.index('--log') + 1] == str(tmp_path / 'out/sumo.log')
     add = Path(opts[opts.index('--additional-files') + 1])
-    assert add.parent == tmp_path / 'out/inputs'
+    assert add == tmp_path / 'out/inputs/det.add.xml'  # the user's gzip file, rewritten plain
     text = add.read_text()
     assert text.count(f'file="{tmp_path}/out/e1_output.xml"') == 2  # one file, as the user had
     assert f'file="{tmp_path}/out/edges.xml"' in text
@@ -94,7 +94,7 @@ def test_bad_scenarios_are_refused_with_the_reason(user_scenario, tmp_path):
         cut.unlink()
         truncated.unlink()
     missing = user_scenario.with_name('missing_add.sumocfg')
-    missing.write_text(user_scenario.read_text().replace('det.add.xml', 'nowhere.add.xml'))
+    missing.write_text(user_scenario.read_text().replace('det.add.xml.gz', 'nowhere.add.xml'))
     try:
         with pytest.raises(NetworkError, match='additional-files .*nowhere.add.xml not found'):
             network_from_sumocfg(missing)
@@ -259,7 +259,7 @@ def test_a_users_scenario_keeps_its_own_routing_and_a_closure_still_diverts_it(
     cfg.write_text(user_scenario.read_text().replace(
         '  <time>', '  <processing>\n    <time-to-teleport value="120"/>\n  </processing>\n'
         '  <time>').replace('value="grid3', f'value="{user_scenario.parent}/grid3').replace(
-        'value="det.add.xml"', f'value="{user_scenario.parent}/det.add.xml"'))
+        'value="det.add.xml.gz"', f'value="{user_scenario.parent}/det.add.xml.gz"'))
     net, sumocfg, _ = load_scenario(str(cfg), auto_cameras=2)
     sim = SumoSim(net, SimConfig(sumocfg=sumocfg, begin_s=0.0, end_s=600.0,
                                  output_dir=str(tmp_path / 'out')))

@@ -306,7 +306,8 @@ def network_from_sumocfg(cfg: Path, name: Optional[str] = None, step_s: float = 
     junctions, edges = read_sumo_net(net_file)
     links = links_from_edges(edges)
     if not links:
-        raise NetworkError(f'{net_file}: no normal edges')
+        raise NetworkError(f'{net_file}: no road edges (an edge with a lane that allows cars, '
+                           'buses or trucks: ROAD_CLASSES)')
     nb = neighbours(links)
     nodes = [Node(id=j, kind='boundary' if t == 'dead_end' or len(nb[j]) <= 1 else
                   'intersection', x=x, y=y)
