@@ -85,21 +85,25 @@ def test_bad_scenarios_are_refused_with_the_reason(user_scenario, tmp_path):
     cut = user_scenario.with_name('cut.net.xml.gz')  # a download that stopped half-way
     data = user_scenario.with_name('grid3.net.xml.gz').read_bytes()
     cut.write_bytes(data[:len(data) // 2])
-    truncated = user_scenario.with_name('truncated.sumocfg')
-    truncated.write_text(user_scenario.read_text().replace('grid3.net.xml.gz', 'cut.net.xml.gz'))
     try:
-        with pytest.raises(NetworkError, match='cut.net.xml.gz: cannot read the SUMO network'):
-            network_from_sumocfg(truncated)
+        refused_variant(user_scenario, 'grid3.net.xml.gz', 'cut.net.xml.gz',
+                        'cut.net.xml.gz: cannot read the SUMO network')
     finally:
         cut.unlink()
-        truncated.unlink()
-    missing = user_scenario.with_name('missing_add.sumocfg')
-    missing.write_text(user_scenario.read_text().replace('det.add.xml.gz', 'nowhere.add.xml'))
+    refused_variant(user_scenario, 'det.add.xml.gz', 'nowhere.add.xml',
+                    'additional-files .*nowhere.add.xml not found')
+
+
+def refused_variant(cfg: Path, old: str, new: str, why: str):
+    """A copy of the .sumocfg naming ``new`` instead of ``old`` is refused with ``why``."""
+    from ttcx_sim_bridge.sumo_import import network_from_sumocfg
+    variant = cfg.with_name('variant.sumocfg')
+    variant.write_text(cfg.read_text().replace(old, new))
     try:
-        with pytest.raises(NetworkError, match='additional-files .*nowhere.add.xml not found'):
-            network_from_sumocfg(missing)
+        with pytest.raises(NetworkError, match=why):
+            network_from_sumocfg(variant)
     finally:
-        missing.unlink()
+        variant.unlink()
 
 
 def one_road(folder: Path) -> Path:
