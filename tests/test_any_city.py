@@ -92,6 +92,17 @@ def test_bad_scenarios_are_refused_with_the_reason(user_scenario, tmp_path):
         cut.unlink()
     refused_variant(user_scenario, 'det.add.xml.gz', 'nowhere.add.xml',
                     'additional-files .*nowhere.add.xml not found')
+    from ttcx_sim_bridge.sumo_import import scenario_window_min, sumo_time_s
+    assert scenario_window_min(user_scenario) == {'begin_min': 0.0, 'end_min': 15.0}
+    assert sumo_time_s('13:58:20') == 50300.0 and sumo_time_s('1:00:00:00') == 86400.0
+    backwards = user_scenario.with_name('backwards.sumocfg')
+    backwards.write_text(user_scenario.read_text().replace('<begin value="0"/>',
+                                                           '<begin value="1000"/>'))
+    try:
+        with pytest.raises(NetworkError, match='the end must come after the begin'):
+            scenario_window_min(backwards)
+    finally:
+        backwards.unlink()
 
 
 def refused_variant(cfg: Path, old: str, new: str, why: str):
@@ -139,8 +150,11 @@ def test_the_launcher_learns_the_cameras_from_the_scenario_and_refuses_bad_input
     assert sorted(w.split(':=')[1] for w in out.split() if w.startswith('__node:=controller_')) \
         == sorted(f'controller_{ros_token(c)}' for c in ids)
     assert "model='' (--arg model=... to choose)" in out  # no shipped forecaster for it
+    assert 'its own time window: end_min=15 (--arg end_min=... to choose)' in out  # 0-900 s
     bridge = (tmp_path / 'run/params/sumo_bridge.yaml').read_text()
     assert 'output_dir: ' + str(tmp_path / 'run/sumo') in bridge
+    params = yaml.safe_load(bridge)['sumo_bridge']['ros__parameters']
+    assert (params['begin_min'], params['end_min']) == (0.0, 15.0)
     code, out = dry_run(tmp_path, '--arg', f'scenario={user_scenario}', '--arg', 'auto_cameras=3',
                         '--cameras', ids[1])  # --cameras narrows; the bridge waits for it only
     assert code == 0, out
@@ -148,6 +162,11 @@ def test_the_launcher_learns_the_cameras_from_the_scenario_and_refuses_bad_input
         [f'__node:=controller_{ros_token(ids[1])}']
     bridge = yaml.safe_load((tmp_path / 'run/params/sumo_bridge.yaml').read_text())
     assert bridge['sumo_bridge']['ros__parameters']['controllers'] == [ids[1]]
+    code, out = dry_run(tmp_path, '--arg', f'scenario={user_scenario}', '--arg', 'auto_cameras=3',
+                        '--arg', 'end_min=5.0')  # the user's window wins over the scenario's
+    assert code == 0 and 'end_min=15' not in out, out
+    bridge = yaml.safe_load((tmp_path / 'run/params/sumo_bridge.yaml').read_text())
+    assert bridge['sumo_bridge']['ros__parameters']['end_min'] == 5.0
     bad = [(['--arg', 'auto_cameras=10'], 'has only 9 junctions that can hold a camera'),
            (['--arg', 'auto_cameras=0'], 'no cameras (a .sumocfg needs auto_cameras > 0'),
            (['--arg', 'auto_cameras=2', '--cameras', 'nope'],

@@ -173,8 +173,8 @@ def _params(values):
 
 
 def _cameras_from(a):
-    """(camera ids, shipped scenario?) that the graph's cameras_from gives
-    for these args."""
+    """(camera ids, shipped scenario?, the scenario's own args) that the
+    graph's cameras_from gives for these args."""
     pkg, name = 'ttcx_sim_bridge', 'scenario_cameras'
     exe = os.path.join(get_package_prefix(pkg), 'lib', pkg, name)
     args = [
@@ -187,17 +187,21 @@ def _cameras_from(a):
     if r.returncode != 0:
         raise RuntimeError(f'{exe}: {r.stderr.strip()}')
     answer = json.loads(r.stdout.strip().splitlines()[-1])
-    return [str(c) for c in answer['cameras']], bool(answer.get('shipped', True))
+    return ([str(c) for c in answer['cameras']], bool(answer.get('shipped', True)),
+            dict(answer.get('args') or {}))
 
 
 def _nodes(context):
     a = _args(context)
     cameras = [c.strip() for c in context.launch_configurations['cameras'].split(',')
                if c.strip()]
-    found, shipped = _cameras_from(a)
+    found, shipped, own = _cameras_from(a)
     cameras = cameras or found
     if not shipped:  # a user's scenario (user_scenario_args)
-        for k, v in {'model': ''}.items():
+        own = {k: type(a[k])(v) for k, v in own.items() if k in DEFAULTS
+               and isinstance(v, (int, float))
+               and isinstance(DEFAULTS[k], (int, float))}
+        for k, v in dict({'model': ''}, **own).items():
             if a[k] == DEFAULTS[k]:
                 a[k] = v
     a['camera_ids'] = cameras

@@ -228,8 +228,10 @@ def resolve_params_file(ref: str, graph_dir: Path) -> Path:
 
 def cameras_from(spec, env: Dict, where: str):
     """The camera ids a graph's ``cameras_from`` command prints (JSON ``{"cameras": [...],
-    "shipped": bool}``): the bridge's own scenario loader, asked before any node starts; its
-    refusal (exit 2, the reason on stderr) is the graph's. :return: (ids, shipped)"""
+    "shipped": bool, "args": {...}}``): the bridge's own scenario loader, asked before any node
+    starts; its refusal (exit 2, the reason on stderr) is the graph's. ``args``: defaults the
+    scenario itself gives (a .sumocfg's time window as ``begin_min`` / ``end_min``).
+    :return: (ids, shipped, args)"""
     if not isinstance(spec, dict) or set(spec) - CAMERAS_FROM_KEYS or \
             not all(isinstance(spec.get(k), str) and spec[k] for k in ('package', 'executable')):
         raise GraphError(f'{where}: a mapping with package, executable and args (a list)')
@@ -246,29 +248,35 @@ def cameras_from(spec, env: Dict, where: str):
     try:
         answer = json.loads(r.stdout.strip().splitlines()[-1])
         ids = [str(c) for c in answer['cameras']]
+        args = dict(answer.get('args') or {})
     except (ValueError, KeyError, IndexError, TypeError):
         raise GraphError(f'{where}: {shlex.join(cmd)} printed no {{"cameras": [...]}} '
                          f'line: {r.stdout[-300:]!r}') from None
-    return ids, bool(answer.get('shipped', True))
+    return ids, bool(answer.get('shipped', True)), args
 
 
 def graph_cameras(graph: dict, args, env: Dict, path: Path, given=()) -> List[str]:
     """The run's cameras: the graph's list or what ``cameras_from`` answers for these args;
     ``--cameras`` narrows them (ids the scenario has), ``--num-cameras`` keeps the first N.
     A scenario that is not a shipped one (a user's .sumocfg) gives the args not in ``given``
-    the values of ``cameras_from.user_scenario_args`` (e.g. no shipped forecaster for it)."""
+    the values of ``cameras_from.user_scenario_args`` (e.g. no shipped forecaster for it) and
+    those the scenario itself answers (its time window), where the graph has such an arg."""
     src = graph.get('cameras_from')
     if src is not None:
-        cameras, shipped = cameras_from(src, env, f'{path}: cameras_from')
+        cameras, shipped, own = cameras_from(src, env, f'{path}: cameras_from')
         extra = src.get('user_scenario_args') or {}
         if not isinstance(extra, dict) or set(extra) - set(env):
             raise GraphError(f'{path}: cameras_from.user_scenario_args: a mapping of the '
                              "graph's args")
         if not shipped:
-            for k, v in extra.items():
+            own = {k: type(env[k])(v) for k, v in own.items() if k in env
+                   and isinstance(v, (int, float)) and isinstance(env[k], (int, float))}
+            for k, v in dict(extra, **own).items():
                 if k not in given and env[k] != v:
-                    print(f'[ttcx_launch] {env.get("scenario", "the scenario")} is not a '
-                          f'shipped scenario: {k}={v!r} (--arg {k}=... to choose)', flush=True)
+                    why = ('its own time window' if k in own else 'not a shipped scenario')
+                    shown = f'{v:g}' if isinstance(v, float) else repr(v)
+                    print(f'[ttcx_launch] {env.get("scenario", "the scenario")}: {why}: '
+                          f'{k}={shown} (--arg {k}=... to choose)', flush=True)
                     env[k] = v
     else:
         cameras = [str(c) for c in graph.get('cameras') or []]

@@ -267,8 +267,8 @@ class Writer:
         args = [self.value(x, 'a', known) for x in src.get('args') or []]
         self.emit(
             'def _cameras_from(a):',
-            '    """(camera ids, shipped scenario?) that the graph\'s cameras_from gives',
-            '    for these args."""',
+            '    """(camera ids, shipped scenario?, the scenario\'s own args) that the',
+            '    graph\'s cameras_from gives for these args."""',
             f'    pkg, name = {pkg!r}, {exe!r}',
             "    exe = os.path.join(get_package_prefix(pkg), 'lib', pkg, name)",
             '    args = [',
@@ -279,7 +279,8 @@ class Writer:
             '    if r.returncode != 0:',
             "        raise RuntimeError(f'{exe}: {r.stderr.strip()}')",
             '    answer = json.loads(r.stdout.strip().splitlines()[-1])',
-            "    return [str(c) for c in answer['cameras']], bool(answer.get('shipped', True))",
+            "    return ([str(c) for c in answer['cameras']], bool(answer.get('shipped', True)),",
+            "            dict(answer.get('args') or {}))",
             '', '')
 
     def params_file(self, ref, env, known) -> str:
@@ -299,17 +300,19 @@ class Writer:
                   "['cameras'].split(',')",
                   '               if c.strip()]')
         if self.cameras_from:
-            self.emit('    found, shipped = _cameras_from(a)',
+            self.emit('    found, shipped, own = _cameras_from(a)',
                       '    cameras = cameras or found')
             extra = self.cameras_from.get('user_scenario_args') or {}
-            if extra:
-                # as the launcher: a user's scenario gets these values for the args not given
-                # (a launch file cannot tell "given" from "left at the default": an arg at its
-                # default counts as not given)
-                self.emit("    if not shipped:  # a user's scenario (user_scenario_args)",
-                          f'        for k, v in {dict(extra)!r}.items():',
-                          '            if a[k] == DEFAULTS[k]:',
-                          '                a[k] = v')
+            # as the launcher: a user's scenario gets these values, and those the scenario
+            # answers (its time window), for the args not given (a launch file cannot tell
+            # "given" from "left at the default": an arg at its default counts as not given)
+            self.emit("    if not shipped:  # a user's scenario (user_scenario_args)",
+                      '        own = {k: type(a[k])(v) for k, v in own.items() if k in DEFAULTS',
+                      '               and isinstance(v, (int, float))',
+                      '               and isinstance(DEFAULTS[k], (int, float))}',
+                      f'        for k, v in dict({dict(extra)!r}, **own).items():',
+                      '            if a[k] == DEFAULTS[k]:',
+                      '                a[k] = v')
         if self.cameras_from or '${camera_ids}' in yaml.safe_dump(self.graph['nodes']):
             self.emit("    a['camera_ids'] = cameras")
         self.emit('    nodes = []')

@@ -13,6 +13,7 @@ links from the SUMO network, and place cameras from a YAML file or automatically
 
 from collections import Counter, defaultdict
 import gzip
+import math
 from pathlib import Path
 from typing import Dict, Iterator, List, Optional, Tuple
 import xml.etree.ElementTree as ET
@@ -97,6 +98,35 @@ def sumocfg_options(cfg: Path) -> Dict[str, str]:
     ``device.rerouting.period``, ...)."""
     return {opt.tag: opt.get('value', '') for section in _cfg_root(Path(cfg)) for opt in section
             if isinstance(opt.tag, str)}
+
+
+def sumo_time_s(value: str) -> float:
+    """A SUMO time value in seconds: ``"3600"``, ``"3600.5"`` or ``"[[d:]h:]m:s"``."""
+    parts = value.strip().split(':')
+    if not 1 <= len(parts) <= 4:
+        raise ValueError(f'not a SUMO time: {value!r}')
+    total = 0.0
+    for part, unit in zip(reversed(parts), (1.0, 60.0, 3600.0, 86400.0)):
+        total += float(part) * unit
+    return total
+
+
+def scenario_window_min(cfg: Path) -> Dict[str, float]:
+    """The time window a .sumocfg simulates (``<time><begin/><end/>``), as the graph's
+    ``begin_min`` / ``end_min`` (only those it sets); a window that cannot be read, or does not
+    end after it begins, is an error naming the file."""
+    opts = sumocfg_options(cfg)
+    out = {}
+    for key, arg in (('begin', 'begin_min'), ('end', 'end_min')):
+        if opts.get(key):
+            try:
+                out[arg] = sumo_time_s(opts[key]) / 60.0
+            except ValueError as e:
+                raise NetworkError(f'{cfg}: <time><{key} value="{opts[key]}"/>: {e}') from e
+    if out.get('end_min', math.inf) <= out.get('begin_min', 0.0) or out.get('begin_min', 0) < 0:
+        raise NetworkError(f'{cfg}: <time>: the end must come after the begin (begin '
+                           f'{opts.get("begin")}, end {opts.get("end")})')
+    return out
 
 
 def sumocfg_files(cfg: Path) -> Tuple[Path, List[Path]]:
@@ -391,10 +421,17 @@ def main(argv=None) -> int:
         print(f'scenario {a.scenario}: no cameras (a .sumocfg needs auto_cameras > 0 or a '
               'cameras_file)', file=sys.stderr)
         return 2
-    print(json.dumps({'scenario': a.scenario, 'shipped': not a.scenario.endswith('.sumocfg'),
+    user = a.scenario.endswith('.sumocfg')
+    try:  # a user's scenario runs its own time window unless the user says otherwise
+        window = scenario_window_min(Path(a.scenario)) if user else {}
+    except NetworkError as e:
+        print(f'scenario {a.scenario}: {e}', file=sys.stderr)
+        return 2
+    print(json.dumps({'scenario': a.scenario, 'shipped': not user,
                       'junctions': len(net.nodes),
                       'links': len(net.links),
-                      'cameras': [c.camera_id for c in net.cameras]}))
+                      'cameras': [c.camera_id for c in net.cameras],
+                      'args': window}))
     return 0
 
 
