@@ -393,6 +393,8 @@ class SumoSim:
         departed = self.sumo.simulation.getDepartedIDList()
         if not departed:
             return
+        driving = set(self.sumo.vehicle.getIDList())  # one may have arrived in the same second
+        departed = [vid for vid in departed if vid in driving]
         for lid, lanes in list(self.closed.items()):
             i = self.index[lid]
             if len(lanes) >= self.lanes[i] and self.edges[i] not in self._pending:
