@@ -305,3 +305,30 @@ def test_a_users_scenario_keeps_its_own_routing_and_a_closure_still_diverts_it(
         sim.close()
     assert departed_after > 100  # vehicles kept departing on routes of their own
     assert through == [], through  # none of them still plans to use the closed link
+
+
+def test_a_users_step_length_is_kept_and_one_that_does_not_divide_the_step_is_refused(
+        user_scenario, tmp_path):
+    from ttcx_sim_bridge.sumo_import import load_scenario, main
+    from ttcx_sim_bridge.sumo_sim import SimConfig, SimError, SumoSim
+    fine = tmp_path / 'half.sumocfg'
+    fine.write_text(user_scenario.read_text().replace(
+        '  <time>', '  <time>\n    <step-length value="0.5"/>').replace(
+        'value="grid3', f'value="{user_scenario.parent}/grid3').replace(
+        'value="det.add.xml.gz"', f'value="{user_scenario.parent}/det.add.xml.gz"'))
+    net, sumocfg, _ = load_scenario(str(fine), auto_cameras=2)
+    sim = SumoSim(net, SimConfig(sumocfg=sumocfg, begin_s=0.0, end_s=120.0,
+                                 output_dir=str(tmp_path / 'out')))
+    assert sim.config.sim_step_s == 0.5
+    assert sim.command()[sim.command().index('--step-length') + 1] == '0.5'
+    sim.start()
+    try:
+        m = sim.advance()
+    finally:
+        sim.close()
+    assert m.entered.shape == (120, len(net.links)) and m.time_s == 60.0
+    odd = tmp_path / 'odd.sumocfg'
+    odd.write_text(fine.read_text().replace('value="0.5"', 'value="0.7"'))
+    with pytest.raises(SimError, match='must be a whole number of SUMO steps'):
+        SumoSim(net, SimConfig(sumocfg=str(odd), begin_s=0.0, end_s=120.0))
+    assert main([str(odd), '--auto-cameras', '2']) == 2  # the launcher's question: refused

@@ -91,7 +91,7 @@ def record_day(spec: EpisodeSpec, progress=None) -> Day:
     for c in spec.incidents:
         schedule.add(replace(c))
     sim = SumoSim(net, config, net_file=net_file)
-    day = Day(net, config.step_s, config.sim_step_s)
+    day = Day(net, sim.config.step_s, sim.config.sim_step_s)  # a .sumocfg's own step length
     sim.start()
     try:
         while not sim.finished:

@@ -173,7 +173,11 @@ class Bridge(Node):
         if unknown:
             self._fatal(f'controllers: unknown camera ids {unknown}', 2)
         self.expected = wanted or list(self.cameras.cams)
-        self.sim = SumoSim(self.net, config, net_file=self.net_file)
+        try:
+            self.sim = SumoSim(self.net, config, net_file=self.net_file)
+        except SimError as e:  # e.g. a .sumocfg's step length that does not divide the step
+            self._fatal(str(e), 2)
+        config = self.sim.config  # a .sumocfg's own step length
         snap, state = self._find_snapshot(config)
         try:
             if snap is not None:

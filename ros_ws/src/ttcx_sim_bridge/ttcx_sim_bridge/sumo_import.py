@@ -129,6 +129,24 @@ def scenario_window_min(cfg: Path) -> Dict[str, float]:
     return out
 
 
+def scenario_step_length_s(cfg: Path, step_s: float = 60.0) -> Optional[float]:
+    """The SUMO step length a .sumocfg sets (``<step-length>``; None: it sets none, the twin's
+    1 s applies); one that does not divide the control step ``step_s`` is an error naming the
+    file (the twin reads its cameras per SUMO step, a whole number of them per control step)."""
+    value = sumocfg_options(cfg).get('step-length')
+    if not value:
+        return None
+    try:
+        length = float(value)
+    except ValueError:
+        length = -1.0
+    ratio = step_s / length if length > 0 else 0.0
+    if length <= 0 or abs(ratio - round(ratio)) > 1e-9:
+        raise NetworkError(f'{cfg}: <step-length value="{value}"/>: the control step of '
+                           f'{step_s:g} s must be a whole number of SUMO steps (e.g. 1, 0.5, 0.1)')
+    return length
+
+
 def sumocfg_files(cfg: Path) -> Tuple[Path, List[Path]]:
     """:return: (net file, route files) named by a .sumocfg, resolved against its folder."""
     files = sumocfg_inputs(cfg)
@@ -424,6 +442,8 @@ def main(argv=None) -> int:
     user = a.scenario.endswith('.sumocfg')
     try:  # a user's scenario runs its own time window unless the user says otherwise
         window = scenario_window_min(Path(a.scenario)) if user else {}
+        if user:
+            scenario_step_length_s(Path(a.scenario), net.step_s)
     except NetworkError as e:
         print(f'scenario {a.scenario}: {e}', file=sys.stderr)
         return 2

@@ -97,6 +97,18 @@ class SumoSim:
     def __init__(self, net: Network, config: SimConfig, net_file: Optional[Path] = None,
                  sumo=None, work_dir: Optional[Path] = None, routes_file: Optional[Path] = None):
         self.net = net
+        if config.sumocfg:  # a user's scenario keeps its own SUMO step length
+            from dataclasses import replace
+
+            from ttcx_core.network import NetworkError
+
+            from .sumo_import import scenario_step_length_s
+            try:
+                length = scenario_step_length_s(Path(config.sumocfg), config.step_s)
+            except NetworkError as e:
+                raise SimError(str(e)) from e
+            if length is not None:
+                config = replace(config, sim_step_s=length)
         self.config = config
         self.sumo = sumo
         self._tmp = None
