@@ -4,7 +4,7 @@ clip and link direction: hand count, our count, error %, and the pipeline's fram
 one CPU core (decoding excluded; OpenCV limited to one thread, the process pinned to one core).
 
     ./ttcx run python scripts/bench_real_video.py [--backend mog2 | yolo [--weights W]]
-        [--clips a,b] [--untuned | --tuning K=V,...]
+        [--clips a,b] [--untuned | --tuning K=V,...] [--mode line | loop]
 
 The clips are not in the repository (see benchmarks/real_video/README.md): each is expected at
 benchmarks/real_video/clips/<name>.mp4 (or the ``clip file:`` its SOURCE.md names, for two
@@ -64,6 +64,9 @@ def main(argv=None) -> int:
     ap.add_argument('--tuning', default=None, metavar='K=V,...',
                     help="replace each preset's tuning by this one (the same for every clip: "
                     "a setting chosen on some clips, then counted on the others); '' = none")
+    ap.add_argument('--mode', choices=('line', 'loop'), default=None,
+                    help="count every preset by line crossing or by virtual loops (default: "
+                    "each preset's own mode)")
     ap.add_argument('--out', default=str(ROOT / 'runs' / 'bench-real-video'))
     a = ap.parse_args(argv)
     if a.backend == 'yolo' and not a.weights:
@@ -100,12 +103,15 @@ def main(argv=None) -> int:
             continue
         presets = out / name / 'presets.yaml'
         calibrate(clip, d / 'points.yaml', presets, out / name / 'check.png')
-        if a.untuned or a.tuning is not None:
+        if a.untuned or a.tuning is not None or a.mode:
             p = yaml.safe_load(presets.read_text())
             for v in p['presets'].values():
-                v.pop('tuning', None)
+                if a.untuned or a.tuning is not None:
+                    v.pop('tuning', None)
                 if a.tuning and not a.untuned:
                     v['tuning'] = common
+                if a.mode:
+                    v['mode'] = a.mode
             presets.write_text(yaml.safe_dump(p))
         try:
             s = count_video(clip, presets, out / name, d / 'truth.csv',
@@ -120,14 +126,15 @@ def main(argv=None) -> int:
                          'frames': s['frames']})
     errs = [abs(r['error_pct']) for r in rows if r['error_pct'] is not None]
     summary = {'backend': a.backend, 'weights': a.weights, 'untuned': a.untuned,
-               'tuning': a.tuning, 'rows': rows,
+               'tuning': a.tuning, 'mode': a.mode, 'rows': rows,
                'skipped': skipped,
                'mean_abs_error_pct': round(sum(errs) / len(errs), 1) if errs else None,
                'max_abs_error_pct': max(errs) if errs else None}
     out.mkdir(parents=True, exist_ok=True)
-    name = 'bench-real-video{}{}.json'.format('' if a.backend == 'mog2' else f'-{a.backend}',
-                                              '-untuned' if a.untuned else
-                                              '-common' if a.tuning is not None else '')
+    name = 'bench-real-video{}{}{}.json'.format(
+        '' if a.backend == 'mog2' else f'-{a.backend}',
+        '-untuned' if a.untuned else '-common' if a.tuning is not None else '',
+        f'-{a.mode}' if a.mode else '')
     (out.parent / name).write_text(json.dumps(summary, indent=1))
     print('\n| clip | direction | hand count | our count | error | matched ±2 s | fps, one core |')
     print('| --- | --- | ---: | ---: | ---: | ---: | ---: |')

@@ -203,6 +203,10 @@ def test_the_launcher_ends_the_graph_when_a_short_day_is_done(spawn, ros_env, tm
     assert 1 <= summary['steps'] <= 3, summary
     assert {'sumo_bridge', 'monitor', 'controller_1', 'controller_2'} <= \
         {f.stem for f in (tmp_path / 'logs').iterdir()}
+    # a good end is not logged as a crash (rclpy's EventsExecutor logs a SystemExit raised from a
+    # callback as "[FATAL] Exception in 'timers' callback" with a traceback: ros_io.finish)
+    bridge_log = (tmp_path / 'logs' / 'sumo_bridge.log').read_text()
+    assert 'done: ' in bridge_log and 'FATAL' not in bridge_log and 'Traceback' not in bridge_log
 
 
 def test_the_bridge_runs_a_users_sumocfg_with_automatic_cameras(spawn, ros_env, tmp_path):

@@ -154,7 +154,7 @@ class Replayer(Node):
 
     def on_check(self):
         if self.done and self.p['exit_when_done']:
-            raise SystemExit(0)
+            ros_io.finish(0)
 
     def destroy_node(self):
         self.stop.set()

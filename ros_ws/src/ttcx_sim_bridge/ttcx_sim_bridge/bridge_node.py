@@ -423,9 +423,11 @@ class Bridge(Node):
     def _finish(self):
         # the last step must reach every reliable subscriber (recorders, the monitor) before
         # this process and its DDS writers are gone
+        if ros_io.stopping():
+            return  # finished already: the spin loop ends after this callback
         for pub in (self.pub_truth, self.pub_obs, self.pub_cam):
             pub.wait_for_all_acked(Duration(seconds=2.0))
-        raise SystemExit(0)
+        ros_io.finish(0)
 
     def _peers_ready(self) -> bool:
         ctrl = self.count_publishers(ros_io.TOPIC_CAMERA_ACTIONS)

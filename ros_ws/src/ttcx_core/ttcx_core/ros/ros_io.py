@@ -157,6 +157,21 @@ _spinning_events = False
 _stop = threading.Event()  # the running process's: set by SIGINT/SIGTERM (run_nodes)
 
 
+_exit_code: Optional[int] = None  # set by finish(): the code run_nodes returns
+
+
+def finish(code: int = 0):
+    """End this process with ``code`` from inside a callback (a finished simulation, a replay
+    done): the spin loop stops after this callback and the nodes are torn down as after a
+    signal; the first call wins. Raising ``SystemExit`` from a callback ends it too, but
+    rclpy's EventsExecutor first logs it as ``[FATAL] Exception in 'timers' callback`` with a
+    traceback, which a user reads as a crash at the end of every good run."""
+    global _exit_code
+    if _exit_code is None:
+        _exit_code = int(code)
+    _stop.set()
+
+
 def stopping() -> bool:
     """Whether this process was asked to stop (SIGINT/SIGTERM): a long callback can end early."""
     return _stop.is_set()
@@ -189,8 +204,9 @@ def run(make_node: Callable[[], Node], args=None, threads: int = 1,
     so that Python's own handler runs within 0.1 s of a signal. From the first SIGINT/SIGTERM
     the process has :func:`teardown_grace_s` to exit (:func:`arm_teardown_watchdog`), and from
     the end of its nodes' ``destroy_node`` (their own last work) at most ``RCL_TEARDOWN_S``.
-    A node that raises ``SystemExit`` from a callback ends the process with that code (e.g. a
-    finished simulation); an exception during construction is printed and gives exit code 1.
+    A node that calls :func:`finish` (or raises ``SystemExit``) from a callback ends the process
+    with that code (e.g. a finished simulation); an exception during construction is printed
+    and gives exit code 1.
     DDS-Security asked for where the DDS has none (``security.security_problem``): exit 2.
     ``events_executor``: rclpy's (experimental) EventsExecutor instead, for a node that hears
     many small messages and must stay cheap: it rebuilds no wait set per message. ``None`` (the
@@ -211,11 +227,12 @@ def run_nodes(makers: List[Callable[[], Node]], args=None, threads: int = 1,
     if problem:  # never fall back to an unsecured graph silently
         print(f'[{sys.argv[0].rsplit("/", 1)[-1]}] fatal: {problem}', file=sys.stderr, flush=True)
         return 2
-    global _spinning_events, _stop
+    global _spinning_events, _stop, _exit_code
     if events_executor is None:
         events_executor = threads == 1 and events_allowed(makers)
     _spinning_events = events_executor
     stop = _stop = threading.Event()
+    _exit_code = None
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     grace_s = teardown_grace_s()
     _watch_stop_signals(stop, grace_s)
@@ -248,6 +265,8 @@ def run_nodes(makers: List[Callable[[], Node]], args=None, threads: int = 1,
         print(f'[{name}] fatal: {type(e).__name__}: {e}', file=sys.stderr, flush=True)
         code = 1
     finally:
+        if code == 0 and _exit_code is not None:  # a node called finish()
+            code = _exit_code
         _note_exit_code(code)
         _final_health(nodes)
         for node in nodes:
