@@ -11,7 +11,7 @@ args:
   scenario: flatbush   # shipped scenario name, network YAML path, or a user's .sumocfg
   auto_cameras: 0      # a .sumocfg: place this many cameras (highest-degree junctions)
   cameras_file: ""     # YAML with a cameras: mapping (instead of the scenario's / automatic)
-  camera_placement: degree # auto_cameras: degree | busiest (most routed vehicles)
+  camera_placement: degree # auto_cameras: degree | busiest (most routed vehicles) | signals
   seed: 0              # run seed: demand, SUMO, and each camera's random stream
   begin_min: 0.0       # simulated start, minutes after midnight
   end_min: 1440.0      # simulated end (a whole day by default)

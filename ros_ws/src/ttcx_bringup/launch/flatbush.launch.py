@@ -67,7 +67,7 @@ def generate_launch_description():
         DeclareLaunchArgument('cameras_file', default_value='', description=(
             "YAML with a cameras: mapping (instead of the scenario's / automatic)")),
         DeclareLaunchArgument('camera_placement', default_value='degree', description=(
-            'auto_cameras: degree | busiest (most routed vehicles)')),
+            'auto_cameras: degree | busiest (most routed vehicles) | signals')),
         DeclareLaunchArgument('seed', default_value='0', description=(
             "run seed: demand, SUMO, and each camera's random stream")),
         DeclareLaunchArgument('begin_min', default_value='0.0', description=(

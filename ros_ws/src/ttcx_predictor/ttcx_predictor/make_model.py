@@ -35,7 +35,7 @@ def main(argv=None) -> int:
     ap.add_argument('--auto-cameras', type=int, default=0, help='a .sumocfg: cameras placed '
                     'automatically (give the graph the same auto_cameras)')
     ap.add_argument('--cameras-file', default='', help='a .sumocfg: YAML with a cameras: mapping')
-    ap.add_argument('--placement', default='degree', help='degree | busiest')
+    ap.add_argument('--placement', default='degree', help='degree | busiest | signals')
     ap.add_argument('--data', type=Path, help='days folder (default data/<scenario name>)')
     ap.add_argument('--out', type=Path, help='checkpoint (default models/<name>_stgp.pt)')
     ap.add_argument('--workers', type=int, default=2, help='parallel day simulations')

@@ -38,6 +38,29 @@ def test_automatic_cameras_go_to_the_highest_degree_junctions(grid):
         network_from_sumocfg(cfg, auto_cameras=1, placement='random')
 
 
+def test_signal_placement_takes_only_signalised_junctions(grid, tmp_path):
+    """B1, of the highest degree, made an unsignalised junction: "degree" still takes it,
+    "signals" takes the next signalised one; more cameras than signals is refused, naming it."""
+    import re
+    cfg, out = grid
+    text = (out / 'grid3.net.xml').read_text()
+    text, n = re.subn(r'(<junction id="B1" type=")traffic_light(")', r'\1priority\2', text)
+    assert n == 1
+    (tmp_path / 'grid3.net.xml').write_text(text)
+    for f in out.glob('*.rou.xml'):
+        (tmp_path / f.name).write_text(f.read_text())
+    mixed = tmp_path / 'mixed.sumocfg'
+    mixed.write_text(cfg.read_text())
+    assert [c.camera_id for c in network_from_sumocfg(mixed, auto_cameras=2).cameras] == \
+        ['A1', 'B1']
+    assert [c.camera_id for c in network_from_sumocfg(mixed, auto_cameras=2,
+                                                      placement='signals').cameras] == \
+        ['A1', 'B0']  # degree 3 like A1; B1 left out
+    inner = [n.id for n in network_from_sumocfg(mixed).nodes if n.kind == 'intersection']
+    with pytest.raises(NetworkError, match=f'only {len(inner) - 1} signalised junctions'):
+        network_from_sumocfg(mixed, auto_cameras=len(inner), placement='signals')
+
+
 def test_cameras_yaml_is_validated_against_the_sumo_network(grid, tmp_path):
     cfg, out = grid
     net = network_from_sumocfg(cfg, cameras_file=out / 'cameras.yaml')

@@ -81,7 +81,7 @@ class Bridge(Node):
         p('auto_cameras', 0, ParameterDescriptor(
             description='.sumocfg without cameras_file: place this many cameras automatically'))
         p('camera_placement', 'degree', ParameterDescriptor(
-            description='auto_cameras: degree (highest-degree junctions) | busiest'))
+            description='auto_cameras: degree (highest-degree junctions) | busiest | signals'))
         p('seed', 0, ParameterDescriptor(description='demand and SUMO seed'))
         p('step_s', 60.0, ParameterDescriptor(description='control step [s]'))
         p('begin_min', 0.0, ParameterDescriptor(description='start, minutes after midnight'))

@@ -277,7 +277,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     ap.add_argument('--auto-cameras', type=int, default=0,
                     help='a .sumocfg: cameras placed automatically (as the bridge places them)')
     ap.add_argument('--cameras-file', default='', help='a .sumocfg: YAML with a cameras: mapping')
-    ap.add_argument('--placement', default='degree', help='--auto-cameras: degree | busiest')
+    ap.add_argument('--placement', default='degree',
+                    help='--auto-cameras: degree | busiest | signals')
     ap.add_argument('--no-progress', action='store_true')
     a = ap.parse_args(argv)
     if a.days < 1 or not 0 <= a.closure_prob <= 1:

@@ -7,8 +7,10 @@ links from the SUMO network, and place cameras from a YAML file or automatically
   each mapped to its SUMO edge (``Link.sumo_edges``);
 - cameras: ``cameras_file`` (the ``cameras:`` format of ``scenarios/flatbush/network.yaml``), or
   the ``k`` junctions with the highest degree (``placement="degree"``) or the most routed traffic
-  (``placement="busiest"``: vehicles whose explicit routes enter the junction); each camera gets
-  one orientation per neighbouring junction, covering the links to and from it.
+  (``placement="busiest"``: vehicles whose explicit routes enter the junction), or the
+  signalised junctions (``placement="signals"``: SUMO type ``traffic_light*``, where cities
+  mount their pan-tilt cameras) of highest degree; each camera gets one orientation per
+  neighbouring junction, covering the links to and from it.
 """
 
 from collections import Counter, defaultdict
@@ -371,11 +373,18 @@ def network_from_sumocfg(cfg: Path, name: Optional[str] = None, step_s: float = 
                 f'{net_file}: no junction can hold a camera (a camera needs a junction that is '
                 f'not a dead end, with at least two neighbouring junctions; the net has '
                 f'{len(nodes)} junctions, all boundary nodes)')
+        if placement == 'signals':
+            inner = [j for j in inner if junctions[j][0].startswith('traffic_light')]
+            if auto_cameras > len(inner):
+                raise NetworkError(
+                    f'auto_cameras {auto_cameras}: {net_file} has only {len(inner)} signalised '
+                    f'junctions (type traffic_light) that can hold a camera; use placement '
+                    f'"degree" to take unsignalised ones too')
         if auto_cameras > len(inner):
             raise NetworkError(
                 f'auto_cameras {auto_cameras}: {net_file} has only {len(inner)} junctions that '
                 f'can hold a camera (of {len(nodes)} junctions)')
-        if placement == 'degree':
+        if placement in ('degree', 'signals'):
             score = {j: len(nb[j]) for j in inner}
         elif placement == 'busiest':
             use = route_traffic(route_files)
@@ -385,7 +394,8 @@ def network_from_sumocfg(cfg: Path, name: Optional[str] = None, step_s: float = 
             score = {j: sum(use[lk.sumo_edges[0]] for lk in links if lk.to_node == j)
                      for j in inner}
         else:
-            raise NetworkError(f'placement must be degree or busiest, not {placement!r}')
+            raise NetworkError(f'placement must be degree, busiest or signals, not '
+                               f'{placement!r}')
         chosen = sorted(inner, key=lambda j: (-score[j], j))[:auto_cameras]
         cameras = [auto_camera(j, links, nb, slew_time_s, min_dwell_s) for j in sorted(chosen)]
     else:
@@ -427,7 +437,7 @@ def main(argv=None) -> int:
     ap.add_argument('--cameras-file', default='', help='YAML with a cameras: mapping')
     ap.add_argument('--auto-cameras', type=int, default=0,
                     help='.sumocfg without cameras file: place this many cameras')
-    ap.add_argument('--placement', default='degree', help='degree | busiest')
+    ap.add_argument('--placement', default='degree', help='degree | busiest | signals')
     a = ap.parse_args(argv)
     try:
         net, _, _ = load_scenario(a.scenario, cameras_file=a.cameras_file,
