@@ -94,6 +94,49 @@ def test_the_twin_runs_a_users_sumocfg(grid):
     assert np.isfinite(steps[-1].travel_times).all()
 
 
+def test_bicycles_in_a_users_scenario_are_not_counted_as_traffic(grid, tmp_path):
+    """Bicycles ride A0 -> C1, cars B0 -> C1; both take B1-C1: the bicycles' own links measure
+    no volume and no speed, the shared one the cars' volume and speed alone (as a camera
+    counting cars, motorcycles, buses and trucks would)."""
+    cfg, out = grid
+    net = network_from_sumocfg(cfg)
+    edge = {lk.id: lk.sumo_edges[0] for lk in net.links}
+    (tmp_path / 'grid3.net.xml').write_text((out / 'grid3.net.xml').read_text())
+    (tmp_path / 'mixed.rou.xml').write_text(
+        '<routes><vType id="bike" vClass="bicycle"/><vType id="car" vClass="passenger"/>'
+        f'<route id="rb" edges="{edge["A0-A1"]} {edge["A1-B1"]} {edge["B1-C1"]}"/>'
+        f'<route id="rc" edges="{edge["B0-B1"]} {edge["B1-C1"]}"/>'
+        '<flow id="b" type="bike" route="rb" begin="0" end="600" period="6"/>'
+        '<flow id="c" type="car" route="rc" begin="0" end="600" period="10"/></routes>')
+    mixed = tmp_path / 'mixed.sumocfg'
+    mixed.write_text('<configuration><input><net-file value="grid3.net.xml"/>'
+                     '<route-files value="mixed.rou.xml"/></input></configuration>')
+    net, sumocfg, _ = load_scenario(str(mixed))
+    i = net.link_index()
+    sim = SumoSim(net, SimConfig(sumocfg=sumocfg, begin_s=0.0, end_s=600.0))
+    sim.start()
+    steps, bikes_on_shared = [], 0
+    try:
+        for _ in range(10):
+            steps.append(sim.advance())
+            bikes_on_shared += len(set(sim.sumo.edge.getLastStepVehicleIDs(edge['B1-C1'])) &
+                                   sim.uncounted)
+    finally:
+        sim.close()
+    assert bikes_on_shared > 0
+    vol = sum(m.volumes for m in steps)
+    assert vol[i['A0-A1']] == 0 and vol[i['A1-B1']] == 0  # bicycles only
+    assert all(np.isnan(m.speeds[i['A0-A1']]) for m in steps)
+    cars = [m.volumes[i['B0-B1']] for m in steps[2:]]  # 6 a minute: 360 veh/h
+    assert cars == pytest.approx([360.0] * 8, abs=60)
+    # the signal at B1 lets them on in platoons: the cars of ten minutes, give or take one
+    # minute's (the bicycles would add 600 veh/h every minute)
+    assert vol[i['B1-C1']] == pytest.approx(vol[i['B0-B1']], abs=360)
+    # cars' speeds, not a bicycle's (at most 20 km/h, 5.6 m/s)
+    assert np.nanmin([m.speeds[i['B1-C1']] for m in steps[2:]]) > 6.0, \
+        [m.speeds[i['B1-C1']] for m in steps]
+
+
 NET = """<net>
   <junction id="c_1_#2more" type="traffic_light" x="0" y="0"/>
   <junction id="n-1" type="priority" x="0" y="100"/>

@@ -14,6 +14,11 @@ Per control step and link the twin measures, over 1-s simulation steps:
 
 The per-second entry counts are kept for the step, so a simulated camera can count only the
 seconds it was not slewing.
+
+What is measured is what a traffic camera counts as traffic: in a user's scenario, vehicles of
+the classes in :data:`NOT_COUNTED` (bicycles, e-scooters, trams and trains on a shared road
+edge: the detector's classes are car, motorcycle, bus and truck) are left out of every volume
+and speed. The twin's own demand is cars only.
 """
 
 from dataclasses import dataclass, field
@@ -31,6 +36,11 @@ from .sumo_scenario import build_net, sumo_binary
 # libsumo / traci constants (tc.LAST_STEP_VEHICLE_ID_LIST, tc.LAST_STEP_MEAN_SPEED)
 _VAR_IDS = 0x12
 _VAR_SPEED = 0x11
+
+# SUMO vehicle classes a camera does not count as traffic volume
+NOT_COUNTED = frozenset({'bicycle', 'scooter', 'pedestrian', 'wheelchair', 'tram', 'rail_urban',
+                         'rail', 'rail_electric', 'rail_fast', 'subway', 'cable_car', 'ship',
+                         'container', 'aircraft', 'drone'})
 
 
 def net_edges(net_file: Path) -> set:
@@ -137,6 +147,10 @@ class SumoSim:
         self._pending: Dict[str, List[int]] = {}  # full closures waiting for in-junction vehicles
         self.total_departed = 0
         self._kinds = {n.id: n.kind for n in net.nodes}
+        # vehicles of NOT_COUNTED classes now in the simulation (a user's scenario only: the
+        # twin's demand is cars, and this costs a call per second on the decision path)
+        self.motor_only = bool(config.sumocfg)
+        self.uncounted: set = set()
         self.redirected: Dict[str, str] = {}  # a .sumocfg's outputs: original -> run folder
 
     # -- life cycle ---------------------------------------------------------------------------
@@ -215,6 +229,8 @@ class SumoSim:
         self.started = True
         if state is not None:
             self._restore(state)
+        if self.motor_only:  # a resumed run: the vehicles its snapshot brought back
+            self._note_uncounted(self.sumo.vehicle.getIDList())
 
     # -- snapshots ------------------------------------------------------------------------------
     def save_state(self, path: Path):
@@ -244,6 +260,10 @@ class SumoSim:
             edge = self.edges[self._link(lid)]
             # a full closure still waiting for its link to empty keeps its lanes open
             self._disallow(edge, sorted(set(lanes) - set(self._pending.get(edge, ()))))
+
+    def _note_uncounted(self, vehicles):
+        cls = self.sumo.vehicle.getVehicleClass
+        self.uncounted.update(v for v in vehicles if cls(v) in NOT_COUNTED)
 
     def close(self):
         if self.sumo is not None:
@@ -289,6 +309,8 @@ class SumoSim:
         teleports = 0
         sim = self.sumo.simulation
         get_results = self.sumo.edge.getAllSubscriptionResults
+        unc = self.uncounted
+        speed_of = self.sumo.vehicle.getSpeed if self.motor_only else None
         for k in range(n_sub):
             try:
                 self.sumo.simulationStep()
@@ -304,6 +326,10 @@ class SumoSim:
             self.total_arrived += sim.getArrivedNumber()
             self.total_loaded += sim.getLoadedNumber()
             self.total_departed += sim.getDepartedNumber()
+            if self.motor_only:
+                self._note_uncounted(sim.getDepartedIDList())
+                if unc:
+                    unc.difference_update(sim.getArrivedIDList())
             res = get_results()
             row = [0] * n
             for i, e in edges:
@@ -311,12 +337,17 @@ class SumoSim:
                 if not r:
                     continue
                 ids = r[_VAR_IDS]
+                mean_speed = None
+                if unc and not unc.isdisjoint(ids):  # a bicycle on the link: motor vehicles only
+                    ids = tuple(v for v in ids if v not in unc)
+                    mean_speed = sum(speed_of(v) for v in ids) / len(ids) if ids else 0.0
                 if ids != seen[i]:  # the same vehicles in the same order: nobody entered
                     now = frozenset(ids)
                     row[i] = len(now - prev[i])
                     prev[i], seen[i] = now, ids
                 if ids:
-                    speed_sum[i] += r[_VAR_SPEED] * len(ids)
+                    speed_sum[i] += (r[_VAR_SPEED] if mean_speed is None else mean_speed) * \
+                        len(ids)
                     presence[i] += len(ids)
             rows.append(row)
         entered = np.array(rows, dtype=float).reshape(n_sub, n)

@@ -53,6 +53,8 @@ class TwinCameraView:
             lanes = self.view.bands[[b.link_id for b in self.view.bands].index(lid)].lanes
             direction = 1 if inbound else -1
             for vid in self.sim.sumo.edge.getLastStepVehicleIDs(edge):
+                if vid in self.sim.uncounted:  # a bicycle: the measured volumes leave it out
+                    continue
                 x = self._x(float(v.getLanePosition(vid)), length, inbound)
                 seen[vid] = x
                 before = self.prev_x.get(vid)
