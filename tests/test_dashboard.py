@@ -108,6 +108,9 @@ def test_the_live_view_of_a_lockstep_flatbush_run(chromium, tmp_path):
         browser.open(url)
         assert browser.wait_for('window.ttcx.drawnLinks', 120) == len(net.links) == 19
         assert browser.evaluate('document.querySelectorAll("#g-cams .camera").length') == 6
+        # a city's junction ids (up to 200 characters) are cut for the map and the panel
+        assert browser.evaluate('[shortId("1"), shortId("cluster_306484187_cluster_12")]') == \
+            ['1', 'cluster_3064841\u2026']
         browser.wait_for('1 in window.ttcx.rendered', 240)
         offset = time.time() - time.monotonic()
         seen = {}  # camera 1's orientation on the page -> the links highlighted for it

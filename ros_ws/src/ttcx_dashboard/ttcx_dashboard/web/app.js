@@ -19,6 +19,10 @@ function changed(part, value) {
   return true;
 }
 
+// a camera id as shown (an OSM-made junction id can run to 200 characters): at most 16
+// characters, the rest behind an ellipsis; the full id is in the element's title
+function shortId(id) { return id.length <= 16 ? id : id.slice(0, 15) + '\u2026'; }
+
 function el(tag, attrs, parent) {
   const e = document.createElementNS(NS, tag);
   for (const k in attrs) e.setAttribute(k, attrs[k]);
@@ -95,7 +99,8 @@ function drawNetwork(net) {
     el('title', {}, e).textContent = 'camera ' + c.id + ' at node ' + c.node;
     const label = el('text', {x: p[0] + unit * 0.16, y: p[1] - unit * 0.16,
                               'font-size': unit * 0.22, 'stroke-width': unit * 0.04}, gt);
-    label.textContent = 'C' + c.id;
+    label.textContent = 'C' + shortId(c.id);
+    el('title', {}, label).textContent = 'camera ' + c.id;
     cams[c.id] = {el: e, label, spec: c};
   }
   // operator's choices
@@ -160,8 +165,8 @@ function update(s) {
     if (!changed('cam-' + c.id, cs)) continue;
     const K = cams[c.id];
     K.el.setAttribute('class', 'camera ' + cs.state);
-    K.label.textContent = 'C' + c.id + (cs.state === 'SLEWING' || cs.state === 'DOWN' ?
-                                        ' ' + cs.state : '');
+    K.label.firstChild.nodeValue = 'C' + shortId(c.id) +
+      (cs.state === 'SLEWING' || cs.state === 'DOWN' ? ' ' + cs.state : '');
     let row = $('cam-' + c.id);
     if (!row) {
       row = document.createElement('div');
@@ -170,7 +175,8 @@ function update(s) {
         '<svg class="bars" width="70" height="22"></svg><span class="ori"></span>';
       box.appendChild(row);
     }
-    row.querySelector('.name').textContent = 'camera ' + c.id;
+    row.querySelector('.name').textContent = shortId(c.id);
+    row.querySelector('.name').title = 'camera ' + c.id;
     const st = row.querySelector('.st');
     st.textContent = cs.state + (cs.state === 'SLEWING' && cs.slew_remaining_s ?
                                  ' ' + cs.slew_remaining_s + ' s' : '');
