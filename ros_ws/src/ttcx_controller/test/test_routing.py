@@ -25,6 +25,9 @@ def test_fastest_route_and_its_eta(net):
     assert r.text() == '12-6-4-2-1-8'
     idx = net.link_index()
     assert r.eta_s == pytest.approx(sum(tt[idx[lid]] for lid in r.link_ids))
+    # junction ids with a dash of their own (OSM-made nets): the nodes are told apart
+    from dataclasses import replace
+    assert replace(r, node_ids=('86', '2084-A', '8')).text() == '86 > 2084-A > 8'
 
 
 def test_a_closed_or_slow_link_is_avoided(net):

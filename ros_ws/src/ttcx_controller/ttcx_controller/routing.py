@@ -40,7 +40,11 @@ class Route:
         return float(sum(self.link_travel_times)) if self.reachable else math.nan
 
     def text(self) -> str:
-        return '-'.join(self.node_ids) if self.reachable else 'unreachable'
+        """``12-6-4-2-1-8``; ``' > '`` between the nodes where an id holds a ``-`` itself (an
+        OSM-made junction such as ``2084-A``), so the route reads back one way only."""
+        if not self.reachable:
+            return 'unreachable'
+        return (' > ' if any('-' in n for n in self.node_ids) else '-').join(self.node_ids)
 
 
 @dataclass(frozen=True)
