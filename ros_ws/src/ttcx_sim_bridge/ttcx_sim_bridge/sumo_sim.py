@@ -147,6 +147,9 @@ class SumoSim:
         self._pending: Dict[str, List[int]] = {}  # full closures waiting for in-junction vehicles
         self.total_departed = 0
         self._kinds = {n.id: n.kind for n in net.nodes}
+        # the edges into boundary nodes: where a vehicle cut off by a closure can leave the net
+        self._exits = [lk.sumo_edges[0] if lk.sumo_edges else lk.id for lk in net.links
+                       if self._is_boundary(lk.to_node)]
         # vehicles of NOT_COUNTED classes now in the simulation (a user's scenario only: the
         # twin's demand is cars, and this costs a call per second on the decision path)
         self.motor_only = bool(config.sumocfg)
@@ -449,8 +452,7 @@ class SumoSim:
         only approach) is sent to the nearest exit it can still reach, as a driver would turn
         off, instead of stalling at the junction."""
         v = self.sumo.vehicle
-        exits = [lk.sumo_edges[0] if lk.sumo_edges else lk.id for lk in self.net.links
-                 if self._is_boundary(lk.to_node)]
+        exits = self._exits
         for vid in (v.getIDList() if vehicles is None else vehicles):
             route = v.getRoute(vid)
             at = v.getRouteIndex(vid)
