@@ -52,6 +52,20 @@ def parse_tuning(text: str) -> dict:
     return out
 
 
+def reference_speeds(path: Path) -> dict:
+    """A folder's hand-measured speeds (``speeds.csv``: one vehicle a row, ``link`` and
+    ``speed_m_s``; see benchmarks/real_video/README.md) -> {link: (mean m/s, vehicles)}; {}
+    where a clip has none."""
+    import csv
+    if not path.is_file():
+        return {}
+    by = {}
+    with open(path) as f:
+        for r in csv.DictReader(line for line in f if not line.startswith('#')):
+            by.setdefault(r['link'], []).append(float(r['speed_m_s']))
+    return {lid: (round(sum(v) / len(v), 2), len(v)) for lid, v in by.items()}
+
+
 def main(argv=None) -> int:
     from ttcx_detector.calibrate import calibrate
     from ttcx_detector.count import count_video, CountError
@@ -119,11 +133,18 @@ def main(argv=None) -> int:
         except CountError as e:
             print(f'{name}: {e}', file=sys.stderr)
             return 2
+        ref = reference_speeds(d / 'speeds.csv')
         for e in s['errors']:
-            rows.append({'clip': name, 'link': e['link'], 'hand': e['hand_count'],
+            lid = e['link']
+            ours, hand = s['speed_m_s'].get(lid), ref.get(lid)
+            rows.append({'clip': name, 'link': lid, 'hand': e['hand_count'],
                          'ours': e['our_count'], 'error_pct': e['error_pct'],
                          'matched': e['matched'], 'fps_one_core': round(s['fps_processing']),
-                         'frames': s['frames']})
+                         'frames': s['frames'], 'speed_m_s': ours,
+                         'speed_ref_m_s': hand[0] if hand else None,
+                         'speed_ref_vehicles': hand[1] if hand else 0,
+                         'speed_error_pct': round(100.0 * (ours - hand[0]) / hand[0], 1)
+                         if hand and ours is not None else None})
     errs = [abs(r['error_pct']) for r in rows if r['error_pct'] is not None]
     summary = {'backend': a.backend, 'weights': a.weights, 'untuned': a.untuned,
                'tuning': a.tuning, 'mode': a.mode, 'rows': rows,
@@ -143,6 +164,15 @@ def main(argv=None) -> int:
               f"{r['error_pct']:+.1f} % | {r['matched']} | {r['fps_one_core']} |")
     print(f"\nmean |error| {summary['mean_abs_error_pct']} %, worst "
           f"{summary['max_abs_error_pct']} %; skipped: {', '.join(skipped) or 'none'}")
+    print('\n| clip | direction | speed by hand (vehicles) | our speed | error |')
+    print('| --- | --- | ---: | ---: | ---: |')
+    for r in rows:
+        if r['speed_ref_m_s'] is not None:
+            ours = f"{r['speed_m_s']:.2f} m/s" if r['speed_m_s'] is not None else 'none'
+            err = f"{r['speed_error_pct']:+.1f} %" if r['speed_error_pct'] is not None else '—'
+            print(f"| {r['clip']} | {r['link']} | {r['speed_ref_m_s']:.2f} m/s "
+                  f"({r['speed_ref_vehicles']}) | {ours} | {err} |")
+    print('(the other folders have no reference distance: their speeds are not checked)')
     return 0
 
 

@@ -1,7 +1,7 @@
 # Three-lane highway, traffic towards the camera (see SOURCE.md). One lane seen between its two
 # dashed lines: the far ends of two dashes of each line, one dash period apart. US interstate
-# markings assumed: 12 ft (3.66 m) lanes, 10 ft dashes with 30 ft gaps (12.2 m period); not
-# measured on site, so the speeds have no reference.
+# markings assumed: 12 ft (3.66 m) lanes, 10 ft dashes with 30 ft gaps (12.2 m period; the
+# standard, not measured on site); speeds.csv measures 18 vehicles against that period.
 lane_box:
   px: [[232, 267], [326, 270], [242, 225], [316, 227]]
   lane_width_m: 3.66

@@ -133,3 +133,22 @@ def test_a_camera_that_counts_for_hours_keeps_only_the_tracks_it_still_sees(view
     assert 290 <= counted <= 300
     assert all(max(n) <= 4 * (FORGET_S + 6) / 2.0 for n in sizes), sizes
     assert len(core.events) == min(counted, EVENTS_KEPT)
+
+
+def test_a_tracks_speed_holds_against_duplicated_frames_and_a_jumping_box():
+    """As on a real clip re-encoded at twice its frame rate (every other frame repeated) where
+    one box jumps to another vehicle for a frame: the robust slope keeps 28 m/s, where the
+    previous estimate (first and last of the last five samples) is far off."""
+    from ttcx_detector.pipeline import MAX_SPEED_M_S, track_speed
+    k = np.arange(30)
+    t = k / 30.0
+    x = 40.0 - 28.0 * (k // 2) * 2 / 30.0  # the content moves every other frame
+    assert x[0] == x[1] and x[2] == x[3]  # repeated frames
+    x[-1] -= 15.0  # the box jumps to another vehicle as it crosses
+    path = list(zip(t, x))
+    assert track_speed(path) == pytest.approx(28.0, rel=0.05)
+    (t0, x0), (t1, x1) = path[-5], path[-1]
+    assert abs(x1 - x0) / (t1 - t0) > 3 * 28.0  # the previous estimate
+    assert np.isnan(track_speed(path[:2]))  # too few samples
+    fast = [(j / 10.0, (MAX_SPEED_M_S + 10.0) * j / 10.0) for j in range(10)]
+    assert np.isnan(track_speed(fast))  # faster than any vehicle: a tracking error

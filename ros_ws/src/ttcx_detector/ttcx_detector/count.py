@@ -212,7 +212,8 @@ def count_video(video, presets_file, out, truth=None, orientation: int = 0,
         summary = {'video': str(video), 'frames': n, 'fps_video': rate,
                    'fps_processing': n / t_proc if t_proc > 0 else None,
                    'backend': backend, 'orientation': orientation,
-                   'mode': getattr(view, 'mode', 'line'), 'counted': totals}
+                   'mode': getattr(view, 'mode', 'line'), 'counted': totals,
+                   'speed_m_s': {lid: _clip_speed(rows, lid) for lid in links}}
         if truth_frames is not None:
             tol = max(1, int(round(match_s * rate)))
             errs = []
@@ -227,6 +228,14 @@ def count_video(video, presets_file, out, truth=None, orientation: int = 0,
             summary['errors'] = errs
         (tmp / 'summary.json').write_text(json.dumps(summary, indent=1))
     return summary
+
+
+def _clip_speed(rows, link: str) -> Optional[float]:
+    """The whole clip's speed of one link: its intervals' speeds weighted by their counts."""
+    got = [(r['count'], r['speed_m_s']) for r in rows if r['link'] == link and r['count']
+           and r['speed_m_s'] != '']  # '': no counted track had a speed
+    n = sum(c for c, _ in got)
+    return round(sum(c * v for c, v in got) / n, 2) if n else None
 
 
 def _rows(idx, interval_s, observed, res, view) -> List[Mapping]:

@@ -9,7 +9,9 @@
   view; a track counts once when its bottom-centre crosses the line in the link's direction
   (a track id is never counted twice on a line); nothing is counted while the camera slews.
 - Speed: the ground-plane position of each track (the inverse of the preset's homography)
-  over its last frames; a link's speed is the mean over the tracks counted in the interval.
+  over its last second before it crossed, as a robust slope (:func:`track_speed`: Theil-Sen,
+  a duplicated frame dropped, an implausible result none); a link's speed is the mean over
+  the tracks counted in the interval that have one.
 
 Presets come from YAML (``preset_from_dict``); a calibration whose homography is not
 invertible, or a band that is malformed, is refused with the reason.
@@ -49,6 +51,11 @@ EVENTS_KEPT = 10_000
 #: twice, so nothing of theirs is needed again (their history, first sighting, counted mark)
 FORGET_S = 10.0
 #: what a preset may say of the real footage it sees (defaults: as on the twin's frames)
+#: a track's speed is its ground path's slope over this long before it crossed the line
+SPEED_WINDOW_S = 1.0
+#: faster than this (250 km/h) is a tracking error (two vehicles' boxes joined under one id)
+MAX_SPEED_M_S = 70.0
+PATH_KEPT = 128  # samples of each track's ground path kept (4 s at 30 frames/s)
 TRACK_NEW_SCORE = 0.25  # a detection that matches no track starts one from this score
 TRACK_HIGH_SCORE = 0.25  # ByteTrack's first association; lower scores go to the second
 TUNING_KEYS = {'shadows': bool, 'min_width_m': float, 'split_width_m': float,
@@ -267,6 +274,35 @@ def boxes_mask(boxes: np.ndarray, height: int, width: int) -> np.ndarray:
     return fg
 
 
+def track_speed(path, window_s: Optional[float] = None) -> float:
+    """A track's speed [m/s] along the road from its ground path ``[(t, x_m), ...]`` (time
+    order), over its last ``window_s``: the median of the slopes between every two samples
+    (Theil-Sen), so that one box that jumps (a vehicle joining another, a shadow) moves it
+    little, where two samples five frames apart gave a real highway's cars 47.8 m/s for 28.6.
+    A sample at the very position of the one before (a duplicated frame: clips re-encoded at a
+    higher frame rate repeat frames) is dropped. NaN with fewer than three samples over 0.2 s,
+    or above ``MAX_SPEED_M_S``."""
+    window_s = SPEED_WINDOW_S if window_s is None else window_s
+    pts = []
+    for t, x in path:
+        if pts and x == pts[-1][1]:
+            continue
+        pts.append((t, x))
+    if not pts:
+        return float('nan')
+    end = pts[-1][0]
+    pts = [p for p in pts if p[0] >= end - window_s - 1e-9]
+    if len(pts) < 3 or pts[-1][0] - pts[0][0] < 0.2:
+        return float('nan')
+    t = np.array([p[0] for p in pts])
+    x = np.array([p[1] for p in pts])
+    i, j = np.triu_indices(len(t), 1)
+    dt = t[j] - t[i]
+    ok = dt > 1e-6
+    v = abs(float(np.median((x[j] - x[i])[ok] / dt[ok])))
+    return v if v <= MAX_SPEED_M_S else float('nan')
+
+
 class CountingCore:
     """Detection + tracking + per-link line (or virtual-loop) counting + speeds for one camera
     and preset."""
@@ -319,6 +355,7 @@ class CountingCore:
                                self.tuning.get('loop_on', 0.35),
                                self.tuning.get('loop_off', 0.15)) if self.mode == 'loop' else None
         self.tracks: Dict[int, deque] = defaultdict(lambda: deque(maxlen=self.history))
+        self.paths: Dict[int, deque] = defaultdict(lambda: deque(maxlen=PATH_KEPT))  # (t, x_m)
         self.counted: Dict[str, set] = {b.link_id: set() for b in view.bands}
         self.last_tracks = (np.zeros((0, 4)), np.zeros(0, int))  # boxes, ids of the last frame
         self.born: Dict[int, Tuple[float, float]] = {}  # track id -> (time, x_m) first seen
@@ -400,6 +437,7 @@ class CountingCore:
                 continue
             hist = self.tracks[int(tid)]
             hist.append((t, float(x_m), float(y_m)))
+            self.paths[int(tid)].append((t, float(x_m)))
             born_t, born_x = self.born.setdefault(int(tid), (t, float(x_m)))
             if len(hist) < 2:
                 continue
@@ -407,7 +445,6 @@ class CountingCore:
             if band is None or int(tid) in self.counted[band.link_id]:
                 continue
             mid = line_of[band.link_id]
-            (t0, x0, _), (t1, x1, _) = hist[0], hist[-1]
             prev_x = hist[-2][1]
             crossed = (prev_x - mid) * (x_m - mid) <= 0 and \
                 np.sign(x_m - prev_x) == band.direction
@@ -421,8 +458,7 @@ class CountingCore:
                     born_t - (born_x - mid) / v >= self.count_from - 1e-6
             if crossed:
                 self.counted[band.link_id].add(int(tid))
-                self.pending[int(tid)] = (band.link_id, abs(x1 - x0) / (t1 - t0)
-                                          if t1 > t0 else float('nan'))
+                self.pending[int(tid)] = (band.link_id, track_speed(self.paths[int(tid)]))
         # a crossing counts once its track has lived min_track_s (a piece of a vehicle, a
         # shadow or a flicker that crosses and vanishes is not a vehicle)
         live = {int(i) for i in ids}
@@ -452,6 +488,7 @@ class CountingCore:
                if not hist or hist[-1][0] < t - self.forget_after]
         for tid in old:
             del self.tracks[tid]
+            self.paths.pop(tid, None)
             self.born.pop(tid, None)
             self.pending.pop(tid, None)
             for ids in self.counted.values():
