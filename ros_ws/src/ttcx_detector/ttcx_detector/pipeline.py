@@ -50,7 +50,6 @@ EVENTS_KEPT = 10_000
 #: ``max(FORGET_S, 2 x track buffer + 5 s)``: ByteTrack has dropped them and never gives an id
 #: twice, so nothing of theirs is needed again (their history, first sighting, counted mark)
 FORGET_S = 10.0
-#: what a preset may say of the real footage it sees (defaults: as on the twin's frames)
 #: a track's speed is its ground path's slope over this long before it crossed the line
 SPEED_WINDOW_S = 1.0
 #: faster than this (250 km/h) is a tracking error (two vehicles' boxes joined under one id)
@@ -58,6 +57,7 @@ MAX_SPEED_M_S = 70.0
 PATH_KEPT = 128  # samples of each track's ground path kept (4 s at 30 frames/s)
 TRACK_NEW_SCORE = 0.25  # a detection that matches no track starts one from this score
 TRACK_HIGH_SCORE = 0.25  # ByteTrack's first association; lower scores go to the second
+#: what a preset may say of the real footage it sees (defaults: as on the twin's frames)
 TUNING_KEYS = {'shadows': bool, 'min_width_m': float, 'split_width_m': float,
                'join_gap_m': float, 'track_buffer_s': float, 'loop_length_m': float,
                'loop_on': float, 'loop_off': float, 'min_area': int, 'var_threshold': float,
