@@ -4,7 +4,7 @@ clip and link direction: hand count, our count, error %, and the pipeline's fram
 one CPU core (decoding excluded; OpenCV limited to one thread, the process pinned to one core).
 
     ./ttcx run python scripts/bench_real_video.py [--backend mog2 | yolo [--weights W]]
-        [--clips a,b] [--untuned | --tuning K=V,...] [--mode line | loop]
+        [--clips a,b] [--untuned | --tuning K=V,...] [--mode line | loop] [--tune-folds]
 
 The clips are not in the repository (see benchmarks/real_video/README.md): each is expected at
 benchmarks/real_video/clips/<name>.mp4 (or the ``clip file:`` its SOURCE.md names, for two
@@ -13,6 +13,9 @@ different clip is reported and skipped. Re-draws each preset's check image from 
 into runs/bench-real-video/<name>/ and writes runs/bench-real-video[-yolo][-untuned|-common].json
 and the Markdown table. ``--backend yolo`` without ``--weights`` takes the trained network that
 benchmarks/real_video/WEIGHTS.md names, at the path it gives, after checking its sha256.
+``--tune-folds`` (``mog2``) measures per-scene tuning by ``ttcx_detector.tune --folds 2`` instead:
+each clip's setting chosen on one half of its hand count counts the other half; the table gives
+the start setting's count beside it (no frame rate: the process is not pinned then).
 """
 
 import argparse
@@ -69,6 +72,7 @@ def reference_speeds(path: Path) -> dict:
 def main(argv=None) -> int:
     from ttcx_detector.calibrate import calibrate
     from ttcx_detector.count import count_video, CountError
+    from ttcx_detector.tune import error_pct, tune_video
     ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     ap.add_argument('--backend', default='mog2')
     ap.add_argument('--weights', default='')
@@ -81,8 +85,13 @@ def main(argv=None) -> int:
     ap.add_argument('--mode', choices=('line', 'loop'), default=None,
                     help="count every preset by line crossing or by virtual loops (default: "
                     "each preset's own mode)")
+    ap.add_argument('--tune-folds', action='store_true',
+                    help='choose the tuning of each clip on one half, count the other (mog2)')
     ap.add_argument('--out', default=str(ROOT / 'runs' / 'bench-real-video'))
     a = ap.parse_args(argv)
+    if a.tune_folds and (a.backend != 'mog2' or a.mode == 'loop'):
+        print('--tune-folds: mog2 line counting only', file=sys.stderr)
+        return 2
     if a.backend == 'yolo' and not a.weights:
         note = (BENCH / 'WEIGHTS.md').read_text()
         path = BENCH / re.search(r'put it at `([^`]+)`', note).group(1)
@@ -93,7 +102,7 @@ def main(argv=None) -> int:
             return 2
         a.weights = str(path)
     cv2.setNumThreads(1)
-    if hasattr(os, 'sched_setaffinity'):
+    if hasattr(os, 'sched_setaffinity') and not a.tune_folds:
         os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
     try:
         common = parse_tuning(a.tuning or '')
@@ -127,6 +136,22 @@ def main(argv=None) -> int:
                 if a.mode:
                     v['mode'] = a.mode
             presets.write_text(yaml.safe_dump(p))
+        if a.tune_folds:
+            try:
+                s = tune_video(clip, presets, d / 'truth.csv', out / name / 'tune', folds=2,
+                               quiet=True)
+            except CountError as e:
+                print(f'{name}: {e}', file=sys.stderr)
+                return 2
+            print(f"{name}: cut at frame {s['cv']['split_frame']}; "
+                  f"{', '.join(str(f['tuning']) for f in s['cv']['folds'])}", flush=True)
+            for lid, r in s['cv']['links'].items():
+                rows.append({'clip': name, 'link': lid, 'hand': r['hand'], 'ours': r['ours'],
+                             'error_pct': error_pct(r['ours'], r['hand']),
+                             'matched': r['matched'], 'start': r['start_ours'],
+                             'start_error_pct': error_pct(r['start_ours'], r['hand']),
+                             'folds': s['cv']['folds']})
+            continue
         try:
             s = count_video(clip, presets, out / name, d / 'truth.csv',
                             backend=a.backend, weights=a.weights, quiet=True, match_s=2.0)
@@ -147,16 +172,27 @@ def main(argv=None) -> int:
                          if hand and ours is not None else None})
     errs = [abs(r['error_pct']) for r in rows if r['error_pct'] is not None]
     summary = {'backend': a.backend, 'weights': a.weights, 'untuned': a.untuned,
-               'tuning': a.tuning, 'mode': a.mode, 'rows': rows,
+               'tuning': a.tuning, 'mode': a.mode, 'tune_folds': a.tune_folds, 'rows': rows,
                'skipped': skipped,
                'mean_abs_error_pct': round(sum(errs) / len(errs), 1) if errs else None,
                'max_abs_error_pct': max(errs) if errs else None}
     out.mkdir(parents=True, exist_ok=True)
-    name = 'bench-real-video{}{}{}.json'.format(
+    name = 'bench-real-video{}{}{}{}.json'.format(
         '' if a.backend == 'mog2' else f'-{a.backend}',
         '-untuned' if a.untuned else '-common' if a.tuning is not None else '',
-        f'-{a.mode}' if a.mode else '')
+        f'-{a.mode}' if a.mode else '', '-tuned-folds' if a.tune_folds else '')
     (out.parent / name).write_text(json.dumps(summary, indent=1))
+    if a.tune_folds:
+        print('\n| clip | direction | hand count | start setting | tuned on the other half |')
+        print('| --- | --- | ---: | ---: | ---: |')
+        for r in rows:
+            print(f"| {r['clip']} | {r['link']} | {r['hand']} | {r['start']}, "
+                  f"{r['start_error_pct']:+.1f} % | {r['ours']}, {r['error_pct']:+.1f} % |")
+        start = [abs(r['start_error_pct']) for r in rows if r['start_error_pct'] is not None]
+        print(f"\nmean |error| tuned on the other half {summary['mean_abs_error_pct']} %, "
+              f"start setting {round(sum(start) / len(start), 1) if start else None} %; "
+              f"skipped: {', '.join(skipped) or 'none'}")
+        return 0
     print('\n| clip | direction | hand count | our count | error | matched ±2 s | fps, one core |')
     print('| --- | --- | ---: | ---: | ---: | ---: | ---: |')
     for r in rows:

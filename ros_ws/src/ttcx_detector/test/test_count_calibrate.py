@@ -5,6 +5,7 @@ the real-footage fixes of the pipeline (joined / split / dropped blobs, virtual 
 bad input refused with exit 2, naming the file and key, nothing written."""
 
 import csv
+import json
 from pathlib import Path
 
 import cv2
@@ -13,7 +14,7 @@ import pytest
 import yaml
 
 from ttcx_core.geometry import Band, perspective_view
-from ttcx_detector import calibrate, count
+from ttcx_detector import calibrate, count, tune
 from ttcx_detector.calibration import homography_from_points
 from ttcx_detector.pipeline import (CountingCore, LoopZones, preset_from_dict,
                                     presets_from_yaml, refine_boxes)
@@ -198,7 +199,7 @@ def test_calibrate_recovers_the_homography_puts_lines_where_asked_and_draws_them
 
 
 def _refused(capsys, argv, *words):
-    rc = (calibrate if argv[0] == 'cal' else count).main(argv[1:])
+    rc = {'cal': calibrate, 'tune': tune}.get(argv[0], count).main(argv[1:])
     err = capsys.readouterr().err
     assert rc == 2, err
     for w in words:
@@ -278,6 +279,67 @@ def test_count_refuses_bad_input_with_exit_2_and_writes_nothing(clip, tmp_path, 
                                                     'tuning': {'shadowz': True}}}}))
     _refused(capsys, ['count', str(video), '--presets', str(tune), '--out', str(out)],
              'tuning.shadowz')
+    assert not out.exists()
+    assert not [f for f in tmp_path.iterdir() if f.name.startswith('.out')]
+
+
+def _presets_with(tmp_path, name, **extra):
+    p = tmp_path / name
+    p.write_text(yaml.safe_dump({'presets': {0: {'width': W, 'height': H, 'length_m': 60.0,
+                                                 'tilt': 0.25, 'bands': BANDS, **extra}}}))
+    return p
+
+
+def test_tune_mends_a_bad_setting_from_a_hand_count_and_the_node_counts_what_it_said(
+        clip, tmp_path):
+    """A preset whose tuning drops every car (blobs under 8 m across are "people"): the search,
+    given the hand count of the first half, finds a width limit that counts them again, writes
+    a presets file the node's pipeline reads, and what ``count`` then counts over the stretch
+    is what the search said (its replayed boxes are the pipeline's); with ``--folds 2`` the
+    other half is counted with settings chosen without it."""
+    video, _, truth, crossed = clip
+    bad = _presets_with(tmp_path, 'bad.yaml', tuning={'min_width_m': 8.0})
+    out = tmp_path / 'tuned'
+    assert tune.main([str(video), '--presets', str(bad), '--truth', str(truth), '--out',
+                      str(out), '--keys', 'min_width_m', '--sweeps', '1', '--folds', '2',
+                      '--quiet']) == 0
+    s = json.loads((out / 'summary.json').read_text())
+    assert s['start'] == {'min_width_m': 8.0} and s['tuning'].get('min_width_m', 0.0) < 2.0
+    assert s['cost'] < s['cost_start'] - 5
+    for lid, n in crossed.items():
+        assert s['fit_counts_start'][lid]['ours'] <= n // 3, s['fit_counts_start']
+        assert abs(s['fit_counts'][lid]['ours'] - n) <= max(1, 0.1 * n), s['fit_counts']
+    cv = {r['link']: r for r in _rows(out / 'cv.csv')}
+    assert set(cv) == set(crossed)
+    for lid, n in crossed.items():
+        assert int(cv[lid]['hand_count']) == n
+        assert abs(int(cv[lid]['our_count']) - n) <= max(1, 0.15 * n), cv
+        assert int(cv[lid]['start_count']) <= n // 3
+    assert len(_rows(out / 'search.csv')) == s['settings_tried'] >= 5
+    assert presets_from_yaml(out / 'presets.yaml')[0].tuning == s['tuning']
+    again = tmp_path / 'again'
+    assert count.main([str(video), '--presets', str(out / 'presets.yaml'), '--out', str(again),
+                       '--truth', str(truth), '--quiet']) == 0
+    errs = {r['link']: int(r['our_count']) for r in _rows(again / 'errors.csv')}
+    assert errs == {lid: r['ours'] for lid, r in s['fit_counts'].items()}
+
+
+def test_tune_refuses_bad_input_with_exit_2_and_writes_nothing(clip, tmp_path, capsys):
+    video, presets, truth, _ = clip
+    out = tmp_path / 'out'
+    base = ['--truth', str(truth), '--out', str(out), '--quiet', '--keys', 'min_width_m']
+    loops = _presets_with(tmp_path, 'loops.yaml', mode='loop')
+    _refused(capsys, ['tune', str(video), '--presets', str(loops)] + base, str(loops), 'loop')
+    _refused(capsys, ['tune', str(video), '--presets', str(presets), '--fit-s', '50:90'] + base,
+             '--fit-s', 'outside')
+    _refused(capsys, ['tune', str(video), '--presets', str(presets)] + base + ['--keys', 'colour'],
+             '--keys', 'colour')
+    bad_truth = tmp_path / 'truth.csv'
+    bad_truth.write_text('link,frame,class\n9-9,3,car\n')
+    _refused(capsys, ['tune', str(video), '--presets', str(presets), '--truth', str(bad_truth),
+                      '--out', str(out)], str(bad_truth), "'9-9'")
+    _refused(capsys, ['tune', str(tmp_path / 'missing.avi'), '--presets', str(presets)] + base,
+             'missing.avi')
     assert not out.exists()
     assert not [f for f in tmp_path.iterdir() if f.name.startswith('.out')]
 

@@ -112,12 +112,8 @@ class Progress:
             sys.stderr.write('\n')
 
 
-def count_video(video, presets_file, out, truth=None, orientation: int = 0,
-                interval_s: float = 60.0, backend: str = 'mog2', weights: str = '',
-                learn_s: float = 1.0, write_video: bool = False, sheet: int = 12,
-                match_s: float = 1.0, quiet: bool = False, max_frames: int = 0) -> Dict:
-    """Count ``video``; :return: the summary (also written to ``out``); raises CountError."""
-    video = Path(video)
+def load_preset(presets_file, orientation: int = 0):
+    """:return: (every preset of the file, the one of ``orientation``); raises CountError."""
     try:
         presets = presets_from_yaml(presets_file)
     except (ValueError, CalibrationError) as e:
@@ -125,9 +121,14 @@ def count_video(video, presets_file, out, truth=None, orientation: int = 0,
     if orientation not in presets:
         raise CountError(f'{presets_file}: presets.{orientation}: no such orientation (have '
                          f'{sorted(presets)})')
-    view = presets[orientation]
-    links = [b.link_id for b in view.bands]
-    truth_frames = read_truth(truth, links) if truth else None
+    return presets, presets[orientation]
+
+
+def open_video(video: Path, view, presets_file, orientation: int = 0):
+    """Open ``video`` and read its first frame, checked against the preset's size.
+
+    :return: (capture, first frame, frame rate, frame count its header announces); raises
+        CountError naming the file."""
     if not video.is_file():
         raise CountError(f'{video}: no such file')
     cap = cv2.VideoCapture(str(video))
@@ -143,7 +144,25 @@ def count_video(video, presets_file, out, truth=None, orientation: int = 0,
                          f'{view.width}x{view.height}')
     rate = cap.get(cv2.CAP_PROP_FPS)
     rate = float(rate) if rate and 0 < rate < 1000 else 25.0
-    expected = int(cap.get(cv2.CAP_PROP_FRAME_COUNT) or 0)
+    return cap, frame, rate, int(cap.get(cv2.CAP_PROP_FRAME_COUNT) or 0)
+
+
+def truncated(n: int, expected: int) -> bool:
+    """Fewer frames read than the header announced, beyond a variable-rate file's slack (one
+    real clip announced 734 frames of its 754)."""
+    return bool(expected) and n < 0.95 * expected - 2
+
+
+def count_video(video, presets_file, out, truth=None, orientation: int = 0,
+                interval_s: float = 60.0, backend: str = 'mog2', weights: str = '',
+                learn_s: float = 1.0, write_video: bool = False, sheet: int = 12,
+                match_s: float = 1.0, quiet: bool = False, max_frames: int = 0) -> Dict:
+    """Count ``video``; :return: the summary (also written to ``out``); raises CountError."""
+    presets, view = load_preset(presets_file, orientation)
+    links = [b.link_id for b in view.bands]
+    truth_frames = read_truth(truth, links) if truth else None
+    video = Path(video)
+    cap, frame, rate, expected = open_video(video, view, presets_file, orientation)
     total = min(expected, max_frames) if max_frames and expected else (max_frames or expected)
     try:
         det = make_detector(backend, weights, **detector_kwargs(backend, rate, learn_s))
@@ -194,8 +213,7 @@ def count_video(video, presets_file, out, truth=None, orientation: int = 0,
                 frame = None
         bar.done()
         cap.release()
-        if not max_frames and expected and n < 0.95 * expected - 2:  # (a variable-rate
-            # file announces a few frames more than it has: 734 of 754 on a real clip)
+        if not max_frames and truncated(n, expected):
             raise CountError(f'{video}: truncated or damaged: {n} frames could be read of the '
                              f'{expected} its header announces')
         if counter.core is not None and counter.core.observed_s > 0:  # the last, partial one

@@ -199,31 +199,29 @@ def refine_boxes(boxes: np.ndarray, ground, tuning: Mapping, lane_w_m: float = 3
 
 
 def _join(boxes: np.ndarray, ground, gap_m: float) -> np.ndarray:
+    """Merge, one pair at a time, the first pair (nearest box first, then the nearest partner)
+    that overlaps across by 0.6 of the narrower and is within ``gap_m`` along the road."""
     boxes = boxes[np.argsort(-boxes[:, 3])]  # lowest bottom (nearest) first
-    merged = True
-    while merged and len(boxes) > 1:
-        merged = False
-        for i in range(len(boxes)):
-            a = boxes[i]
-            cx = (a[0] + a[2]) / 2
-            g = ground(np.array([[cx, a[3]], [cx, a[3] - 1.0]]))
-            m_per_px = max(float(np.hypot(*(g[1] - g[0]))), 1e-6)
-            for j in range(len(boxes)):
-                if j == i:
-                    continue
-                b = boxes[j]
-                over = min(a[2], b[2]) - max(a[0], b[0])
-                narrow = min(a[2] - a[0], b[2] - b[0])
-                gap_px = max(a[1] - b[3], b[1] - a[3], 0.0)  # vertical gap between them
-                if narrow > 0 and over >= 0.6 * narrow and gap_px * m_per_px <= gap_m:
-                    u = np.array([min(a[0], b[0]), min(a[1], b[1]), max(a[2], b[2]),
-                                  max(a[3], b[3])])
-                    boxes = np.vstack([np.delete(boxes, [i, j], axis=0), u])
-                    boxes = boxes[np.argsort(-boxes[:, 3])]
-                    merged = True
-                    break
-            if merged:
-                break
+    while len(boxes) > 1:
+        cx = (boxes[:, 0] + boxes[:, 2]) / 2
+        n = len(boxes)
+        g = ground(np.concatenate([np.stack([cx, boxes[:, 3]], 1),
+                                   np.stack([cx, boxes[:, 3] - 1.0], 1)]))
+        m_per_px = np.maximum(np.hypot(*(g[n:] - g[:n]).T), 1e-6)  # at each box's bottom
+        x0, y0, x1, y1 = (boxes[:, k] for k in range(4))
+        over = np.minimum(x1[:, None], x1[None]) - np.maximum(x0[:, None], x0[None])
+        narrow = np.minimum((x1 - x0)[:, None], (x1 - x0)[None])
+        gap_px = np.maximum(np.maximum(y0[:, None] - y1[None], y0[None] - y1[:, None]), 0.0)
+        ok = (narrow > 0) & (over >= 0.6 * narrow) & (gap_px * m_per_px[:, None] <= gap_m)
+        np.fill_diagonal(ok, False)
+        if not ok.any():
+            break
+        i = int(np.argmax(ok.any(axis=1)))
+        j = int(np.argmax(ok[i]))
+        a, b = boxes[i], boxes[j]
+        u = np.array([min(a[0], b[0]), min(a[1], b[1]), max(a[2], b[2]), max(a[3], b[3])])
+        boxes = np.vstack([np.delete(boxes, [i, j], axis=0), u])
+        boxes = boxes[np.argsort(-boxes[:, 3])]
     return boxes
 
 
