@@ -89,6 +89,9 @@ class Network:
     nodes: Tuple[Node, ...]
     links: Tuple[Link, ...]
     cameras: Tuple[Camera, ...]
+    #: traffic keeps left (SUMO's ``<net lefthand="true">``: the UK, India, Japan, Australia...);
+    #: where each direction is drawn, not the topology (the fingerprint leaves it out)
+    lefthand: bool = False
 
     def __post_init__(self):
         validate(self)
@@ -244,7 +247,7 @@ def network_from_dict(data: Mapping, source: str = '<dict>') -> Network:
     ``scenarios/flatbush/network.yaml``."""
     if not isinstance(data, Mapping):
         raise NetworkError(f'{source}: the top level must be a mapping')
-    known = {'name', 'step_s', 'speed_limit', 'nodes', 'links', 'cameras'}
+    known = {'name', 'step_s', 'speed_limit', 'nodes', 'links', 'cameras', 'lefthand'}
     for key in data:
         if key not in known:
             raise NetworkError(f'{key}: unknown key (known: {", ".join(sorted(known))})')
@@ -307,9 +310,13 @@ def network_from_dict(data: Mapping, source: str = '<dict>') -> Network:
                                                   where + '.slew_time_s'),
                               min_dwell_s=_number(spec.get('min_dwell_s', 0.0),
                                                   where + '.min_dwell_s')))
+    lefthand = data.get('lefthand', False)
+    if not isinstance(lefthand, bool):
+        raise NetworkError(f'lefthand: expected true or false, got {lefthand!r}')
     return Network(name=str(data.get('name', source)),
                    step_s=_number(data.get('step_s', 60.0), 'step_s'),
-                   nodes=tuple(nodes), links=tuple(links), cameras=tuple(cameras))
+                   nodes=tuple(nodes), links=tuple(links), cameras=tuple(cameras),
+                   lefthand=lefthand)
 
 
 def resolve_scenario(name_or_path: str) -> Path:

@@ -61,6 +61,25 @@ def test_signal_placement_takes_only_signalised_junctions(grid, tmp_path):
         network_from_sumocfg(mixed, auto_cameras=len(inner), placement='signals')
 
 
+def test_a_lefthand_net_says_so_and_keeps_its_topology(grid, tmp_path):
+    """SUMO's lefthand="true" reaches the network and its message; the drive side is not
+    topology: the fingerprint (what a trained model checks) is the right-hand twin's."""
+    from ttcx_core.network import network_from_dict
+    from ttcx_core.ros.network_msgs import network_from_msg, network_to_msg
+    right = network_from_sumocfg(grid[0], auto_cameras=1)
+    left = network_from_sumocfg(make_grid(3, tmp_path / 'left', period=1.0, end_s=60.0,
+                                          lefthand=True), auto_cameras=1)
+    assert not right.lefthand and left.lefthand
+    assert left.fingerprint() == right.fingerprint()
+    assert network_from_msg(network_to_msg(left)) == left
+    assert network_to_msg(left).lefthand and not network_to_msg(right).lefthand
+    spec = {'nodes': {'1': {'kind': 'boundary', 'x': 0, 'y': 0},
+                      '2': {'kind': 'boundary', 'x': 100, 'y': 0}}, 'links': {'1-2': {}}}
+    assert network_from_dict({**spec, 'lefthand': True}).lefthand
+    with pytest.raises(NetworkError, match="lefthand: expected true or false, got 'yes'"):
+        network_from_dict({**spec, 'lefthand': 'yes'})
+
+
 def test_cameras_yaml_is_validated_against_the_sumo_network(grid, tmp_path):
     cfg, out = grid
     net = network_from_sumocfg(cfg, cameras_file=out / 'cameras.yaml')

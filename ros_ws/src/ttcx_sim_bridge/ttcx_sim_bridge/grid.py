@@ -30,8 +30,9 @@ def random_trips_script() -> str:
 
 def make_grid(n: int, out: Path, length: float = 200.0, lanes: int = 2, seed: int = 0,
               period: float = 2.0, end_s: float = 3600.0, cameras: str = 'all',
-              slew_time_s: float = 3.0) -> Path:
-    """:return: the .sumocfg path. ``cameras``: "all", "inner" or comma-separated junction ids."""
+              slew_time_s: float = 3.0, lefthand: bool = False) -> Path:
+    """:return: the .sumocfg path. ``cameras``: "all", "inner" or comma-separated junction ids;
+    ``lefthand``: traffic keeps left (netgenerate's ``--lefthand``)."""
     if n < 2:
         raise ValueError('a grid needs n >= 2')
     out.mkdir(parents=True, exist_ok=True)
@@ -40,7 +41,8 @@ def make_grid(n: int, out: Path, length: float = 200.0, lanes: int = 2, seed: in
     run([sumo_binary('netgenerate'), '--grid', '--grid.number', str(n),
          '--grid.length', str(length), '--default.lanenumber', str(lanes),
          '--default-junction-type', 'traffic_light', '--no-turnarounds', 'true',
-         '--tls.default-type', 'static', '--output-file', str(net), '--no-warnings', 'true'])
+         '--tls.default-type', 'static', '--output-file', str(net), '--no-warnings', 'true']
+        + (['--lefthand', 'true'] if lefthand else []))
     routes = out / f'{name}.rou.xml'
     run([sys.executable, random_trips_script(), '-n', str(net), '-r', str(routes),
          '-o', str(out / f'{name}.trips.xml'), '--seed', str(seed), '--begin', '0',
@@ -88,8 +90,10 @@ def main(argv=None) -> int:
     ap.add_argument('--period', type=float, default=2.0, help='seconds between trips')
     ap.add_argument('--end', type=float, default=3600.0, help='demand end [s]')
     ap.add_argument('--cameras', default='all', help='all | inner | comma-separated ids')
+    ap.add_argument('--lefthand', action='store_true', help='traffic keeps left')
     a = ap.parse_args(argv)
-    cfg = make_grid(a.n, a.out, a.length, a.lanes, a.seed, a.period, a.end, a.cameras)
+    cfg = make_grid(a.n, a.out, a.length, a.lanes, a.seed, a.period, a.end, a.cameras,
+                    lefthand=a.lefthand)
     net = network_from_sumocfg(cfg, cameras_file=a.out / 'cameras.yaml')
     print(f'{cfg}: {len(net.nodes)} junctions, {len(net.links)} links, '
           f'{len(net.cameras)} cameras ({a.out / "cameras.yaml"})')

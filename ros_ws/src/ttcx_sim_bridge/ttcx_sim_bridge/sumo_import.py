@@ -280,6 +280,17 @@ def read_sumo_net(net_file: Path):
     return junctions, edges
 
 
+def net_is_lefthand(net_file: Path) -> bool:
+    """SUMO's ``<net lefthand="true">`` (netconvert ``--lefthand``: traffic keeps left)."""
+    try:
+        with open_xml(net_file) as f:
+            for _, el in ET.iterparse(f, events=('start',)):
+                return el.tag == 'net' and el.get('lefthand', 'false').lower() in ('true', '1')
+    except (OSError, EOFError, ET.ParseError) as e:
+        raise NetworkError(f'{net_file}: cannot read the SUMO network: {e}') from e
+    return False
+
+
 def links_from_edges(edges) -> List[Link]:
     seen = Counter()
     links = []
@@ -401,7 +412,7 @@ def network_from_sumocfg(cfg: Path, name: Optional[str] = None, step_s: float = 
     else:
         cameras = []
     return Network(name=name or cfg.stem, step_s=step_s, nodes=tuple(nodes), links=tuple(links),
-                   cameras=tuple(cameras))
+                   cameras=tuple(cameras), lefthand=net_is_lefthand(net_file))
 
 
 def load_scenario(scenario: str, step_s: float = 60.0, cameras_file: str = '',

@@ -14,7 +14,7 @@ _KIND_FROM_MSG = {v: k for k, v in _KIND_TO_MSG.items()}
 
 def network_to_msg(net: Network) -> NetworkDescription:
     msg = NetworkDescription(name=net.name, fingerprint=net.fingerprint(),
-                             step_s=float(net.step_s))
+                             step_s=float(net.step_s), lefthand=bool(net.lefthand))
     msg.nodes = [NodeSpec(id=n.id, kind=_KIND_TO_MSG[n.kind], x=n.x, y=n.y) for n in net.nodes]
     msg.links = [LinkSpec(id=lk.id, from_node=lk.from_node, to_node=lk.to_node,
                           length_m=lk.length_m, lanes=lk.lanes, speed_limit=lk.speed_limit,
@@ -43,7 +43,8 @@ def network_from_msg(msg: NetworkDescription) -> Network:
                              orientations=tuple(Orientation(index=o.index, name=o.name,
                                                             link_ids=tuple(o.link_ids))
                                                 for o in c.orientations))
-                      for c in msg.cameras))
+                      for c in msg.cameras),
+        lefthand=bool(msg.lefthand))
     if msg.fingerprint and msg.fingerprint != net.fingerprint():
         raise ValueError('NetworkDescription: fingerprint does not match its content')
     return net

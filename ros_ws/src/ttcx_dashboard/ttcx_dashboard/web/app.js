@@ -64,11 +64,12 @@ function drawNetwork(net) {
   const gl = clear('g-links'), gc = clear('g-cover'), gx = clear('g-closed');
   clear('g-route');
   links = {};
-  const off = unit * 0.05;
+  // each direction on its own side: the right, or the left where traffic keeps left
+  const off = unit * 0.05 * (net.lefthand ? -1 : 1);
   for (const l of net.links) {
     const a = nodes[l.from], b = nodes[l.to];
     const len = Math.hypot(b[0] - a[0], b[1] - a[1]) || 1;
-    // each direction on its own side (right-hand traffic), shortened at the nodes
+    // shifted to the driver's side of the line between the nodes, shortened at the nodes
     const nx = -(b[1] - a[1]) / len * off, ny = (b[0] - a[0]) / len * off;
     const s = Math.min(0.12, unit * 0.12 / len);
     const p = [a[0] + (b[0] - a[0]) * s + nx, a[1] + (b[1] - a[1]) * s + ny,
@@ -91,13 +92,18 @@ function drawNetwork(net) {
   }
   const gk = clear('g-cams'), gt = clear('g-labels');
   cams = {};
+  const placed = [];
   for (const c of net.cameras) {
     const p = nodes[c.node];
     const e = el('circle', {cx: p[0], cy: p[1], r: unit * 0.13, class: 'camera UNKNOWN',
                             'data-camera': c.id, 'vector-effect': 'non-scaling-stroke',
                             'stroke-width': 1.5}, gk);
     el('title', {}, e).textContent = 'camera ' + c.id + ' at node ' + c.node;
-    const label = el('text', {x: p[0] + unit * 0.16, y: p[1] - unit * 0.16,
+    // cameras on junctions a few metres apart (SUMO splits a junction for its U-turn): each
+    // label one line below the last one labelled there, not on top of it
+    const near = placed.filter((q) => Math.hypot(q[0] - p[0], q[1] - p[1]) < unit * 0.5).length;
+    placed.push(p);
+    const label = el('text', {x: p[0] + unit * 0.16, y: p[1] - unit * 0.16 + near * unit * 0.26,
                               'font-size': unit * 0.22, 'stroke-width': unit * 0.04}, gt);
     label.textContent = 'C' + shortId(c.id);
     el('title', {}, label).textContent = 'camera ' + c.id;
