@@ -15,6 +15,7 @@ and over DDS:
 - cameras on junctions a few metres apart get labels that do not overlap.
 """
 
+import contextlib
 import http.client
 import importlib.util
 import json
@@ -260,13 +261,28 @@ def test_a_10_by_10_grid_still_draws(chromium, tmp_path):
         srv.stop()
 
 
+@contextlib.contextmanager
+def _drawn(net):
+    """A browser on the page with ``net`` drawn (a DashboardServer on a DashboardState)."""
+    from ttcx_dashboard.browser import Browser
+    from ttcx_dashboard.server import DashboardServer
+    from ttcx_dashboard.state import DashboardState
+    st = DashboardState()
+    st.set_network(net)
+    srv = DashboardServer(st, port=0).start()
+    try:
+        with Browser() as b:
+            b.open(srv.url)
+            assert b.wait_for('window.ttcx.drawnLinks', 120) == len(net.links)
+            yield b
+    finally:
+        srv.stop()
+
+
 def test_a_lefthand_net_draws_each_direction_on_its_left(chromium, tmp_path):
     """The same 3 x 3 grid generated for right- and for left-hand traffic: the eastbound link
     A1-B1 (y = 200 m) is drawn south of the line between its nodes (the driver's right) in
     the one, north of it in the other, and its westbound twin on the other side."""
-    from ttcx_dashboard.browser import Browser
-    from ttcx_dashboard.server import DashboardServer
-    from ttcx_dashboard.state import DashboardState
     from ttcx_sim_bridge.grid import make_grid
     from ttcx_sim_bridge.sumo_import import network_from_sumocfg
     line_y = ('[...document.querySelectorAll("#g-links .link")].filter((e) => '
@@ -276,19 +292,11 @@ def test_a_lefthand_net_draws_each_direction_on_its_left(chromium, tmp_path):
         net = network_from_sumocfg(make_grid(3, tmp_path / f'g{lefthand}', end_s=60.0,
                                              lefthand=lefthand))
         assert net.lefthand is lefthand
-        st = DashboardState()
-        st.set_network(net)
-        srv = DashboardServer(st, port=0).start()
-        try:
-            with Browser() as b:
-                b.open(srv.url)
-                assert b.wait_for('window.ttcx.drawnLinks', 120) == len(net.links)
-                assert b.evaluate('window.ttcx.network.lefthand') is lefthand
-                # the page draws northing up: screen y is -200 on the nodes' line
-                side[lefthand] = (b.evaluate(line_y.format('A1-B1')) + 200.0,
-                                  b.evaluate(line_y.format('B1-A1')) + 200.0)
-        finally:
-            srv.stop()
+        with _drawn(net) as b:
+            assert b.evaluate('window.ttcx.network.lefthand') is lefthand
+            # the page draws northing up: screen y is -200 on the nodes' line
+            side[lefthand] = (b.evaluate(line_y.format('A1-B1')) + 200.0,
+                              b.evaluate(line_y.format('B1-A1')) + 200.0)
     (east_r, west_r), (east_l, west_l) = side[False], side[True]
     assert east_r > 0 > west_r  # screen y grows southwards: eastbound on the south side
     assert east_l < 0 < west_l
@@ -299,9 +307,6 @@ def test_cameras_a_few_metres_apart_get_labels_that_do_not_overlap(chromium):
     """As on a real scenario where SUMO split a junction for its U-turn: two camera junctions
     6 m apart on a cross of 200 m arms; their labels are stacked, not drawn on each other."""
     from ttcx_core.network import network_from_dict
-    from ttcx_dashboard.browser import Browser
-    from ttcx_dashboard.server import DashboardServer
-    from ttcx_dashboard.state import DashboardState
     nodes = {'c': (0, 0), 'u': (6, 0), 'n': (0, 200), 's': (0, -200), 'w': (-200, 0),
              'e': (206, 0)}
     pairs = [('c', 'n'), ('c', 's'), ('c', 'w'), ('c', 'u'), ('u', 'e')]
@@ -311,17 +316,9 @@ def test_cameras_a_few_metres_apart_get_labels_that_do_not_overlap(chromium):
         'links': {f'{a}-{b}': {} for p in pairs for a, b in (p, p[::-1])},
         'cameras': {'junction': {'node': 'c', 'orientations': [{'links': ['c-n', 'n-c']}]},
                     'u_turn': {'node': 'u', 'orientations': [{'links': ['u-e', 'e-u']}]}}})
-    st = DashboardState()
-    st.set_network(net)
-    srv = DashboardServer(st, port=0).start()
-    try:
-        with Browser() as b:
-            b.open(srv.url)
-            b.wait_for('window.ttcx.drawnLinks', 120)
-            boxes = b.evaluate('[...document.querySelectorAll("#g-labels text")].map((t) => '
-                               '{const r = t.getBBox(); return [r.x, r.y, r.width, r.height];})')
-    finally:
-        srv.stop()
+    with _drawn(net) as b:
+        boxes = b.evaluate('[...document.querySelectorAll("#g-labels text")].map((t) => '
+                           '{const r = t.getBBox(); return [r.x, r.y, r.width, r.height];})')
     assert len(boxes) == 2
     (x0, y0, w0, h0), (x1, y1, w1, h1) = boxes
     overlap_x = min(x0 + w0, x1 + w1) - max(x0, x1)

@@ -284,14 +284,22 @@ def contact_sheet(tiles: List[np.ndarray], cols: int = 3, width: int = 1280) -> 
     return sheet
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog='python -m ttcx_detector.count',
-                                 description=__doc__.split('\n\n')[0])
+def video_parser(prog: str, description: str, truth_help: str, truth_required: bool = False
+                 ) -> argparse.ArgumentParser:
+    """The arguments ``count`` and ``tune`` share: a video, its presets, an output folder, a
+    hand count and the orientation."""
+    ap = argparse.ArgumentParser(prog=prog, description=description)
     ap.add_argument('video')
     ap.add_argument('--presets', required=True, help="presets YAML (the node's presets_file)")
     ap.add_argument('--out', required=True, help='folder for the results')
-    ap.add_argument('--truth', help='hand count CSV (link,frame,class): adds errors.csv')
+    ap.add_argument('--truth', required=truth_required, help=truth_help)
     ap.add_argument('--orientation', type=int, default=0)
+    return ap
+
+
+def main(argv=None) -> int:
+    ap = video_parser('python -m ttcx_detector.count', __doc__.split('\n\n')[0],
+                      'hand count CSV (link,frame,class): adds errors.csv')
     ap.add_argument('--interval-s', type=float, default=60.0)
     ap.add_argument('--backend', default='mog2', help='mog2 | yolo')
     ap.add_argument('--weights', default='', help='yolo: a local .onnx or .pt file')

@@ -50,7 +50,7 @@ import yaml
 
 from .backends import Mog2Detector
 from .count import (CountError, detector_kwargs, load_preset, match, open_video, read_truth,
-                    truncated)
+                    truncated, video_parser)
 from .outputs import StagedDir
 from .pipeline import CountingCore
 
@@ -363,13 +363,8 @@ def _stretch(text: str) -> Tuple[float, float]:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog='python -m ttcx_detector.tune',
-                                 description=__doc__.split('\n\n')[0])
-    ap.add_argument('video')
-    ap.add_argument('--presets', required=True, help="presets YAML (the node's presets_file)")
-    ap.add_argument('--truth', required=True, help='hand count CSV (link,frame,class)')
-    ap.add_argument('--out', required=True, help='folder for the results')
-    ap.add_argument('--orientation', type=int, default=0)
+    ap = video_parser('python -m ttcx_detector.tune', __doc__.split('\n\n')[0],
+                      'hand count CSV (link,frame,class)', truth_required=True)
     ap.add_argument('--fit-s', type=_stretch, default=None, metavar='A:B',
                     help='choose on this stretch of the video [s] (default: all of it)')
     ap.add_argument('--folds', type=int, default=0,
