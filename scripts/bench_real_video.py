@@ -69,6 +69,41 @@ def reference_speeds(path: Path) -> dict:
     return {lid: (round(sum(v) / len(v), 2), len(v)) for lid, v in by.items()}
 
 
+def plot_tuned(rows, path: Path, held_out=()):
+    """Per clip and direction: the hand count, the start setting's count and the count of the
+    setting chosen on the other half (``--tune-folds``), as bars."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    import numpy as np
+    labels = [f"{r['clip']} {r['link']}" + (' †' if r['clip'] in held_out else '')
+              for r in rows]
+    y = np.arange(len(rows))
+    fig, ax = plt.subplots(figsize=(9, 0.45 * len(rows) + 1.4))
+    h = 0.27
+    ax.barh(y - h, [r['hand'] for r in rows], h, color='#8c8c8c', label='hand count')
+    ax.barh(y, [r['start'] for r in rows], h, color='#e08a2c',
+            label='start setting (the common one)')
+    ax.barh(y + h, [r['ours'] for r in rows], h, color='#2c6fb7',
+            label='setting chosen by tune on the other half')
+    for i, r in enumerate(rows):
+        for dy, n, e in ((0, r['start'], r['start_error_pct']), (h, r['ours'], r['error_pct'])):
+            if e is not None:
+                ax.text(n + 0.3, i + dy, f'{e:+.0f} %', va='center', fontsize=7)
+    ax.set_yticks(y, labels, fontsize=8)
+    ax.invert_yaxis()
+    ax.set_xlabel('vehicles crossing the counting line    († a scene the common setting was '
+                  'not chosen on)', fontsize=8)
+    ax.set_title('mog2 on real clips: one setting for all vs a setting per scene chosen from\n'
+                 'half of its hand count (each half counted with what the other half chose)',
+                 fontsize=9)
+    ax.legend(fontsize=8, loc='lower right')
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def main(argv=None) -> int:
     from ttcx_detector.calibrate import calibrate
     from ttcx_detector.count import count_video, CountError
@@ -87,6 +122,8 @@ def main(argv=None) -> int:
                     "each preset's own mode)")
     ap.add_argument('--tune-folds', action='store_true',
                     help='choose the tuning of each clip on one half, count the other (mog2)')
+    ap.add_argument('--plot', type=Path, default=ROOT / 'docs/images/real_video_tuned.png',
+                    help='--tune-folds: where the bar chart goes')
     ap.add_argument('--out', default=str(ROOT / 'runs' / 'bench-real-video'))
     a = ap.parse_args(argv)
     if a.tune_folds and (a.backend != 'mog2' or a.mode == 'loop'):
@@ -189,9 +226,12 @@ def main(argv=None) -> int:
             print(f"| {r['clip']} | {r['link']} | {r['hand']} | {r['start']}, "
                   f"{r['start_error_pct']:+.1f} % | {r['ours']}, {r['error_pct']:+.1f} % |")
         start = [abs(r['start_error_pct']) for r in rows if r['start_error_pct'] is not None]
+        # the held-out folders are those whose committed presets carry no tuning (README)
+        held = [n for n in names if 'tuning' not in (BENCH / n / 'presets.yaml').read_text()]
+        plot_tuned(rows, a.plot, held)
         print(f"\nmean |error| tuned on the other half {summary['mean_abs_error_pct']} %, "
               f"start setting {round(sum(start) / len(start), 1) if start else None} %; "
-              f"skipped: {', '.join(skipped) or 'none'}")
+              f"skipped: {', '.join(skipped) or 'none'}; the chart: {a.plot}")
         return 0
     print('\n| clip | direction | hand count | our count | error | matched ±2 s | fps, one core |')
     print('| --- | --- | ---: | ---: | ---: | ---: | ---: |')

@@ -325,6 +325,9 @@ def main(argv=None) -> int:
     for e in s.get('errors', []):
         print(f'  {e["link"]}: hand {e["hand_count"]}, ours {e["our_count"]}, error '
               f'{e["error_pct"]} %, matched {e["matched"]}')
+    if s.get('errors') and a.backend == 'mog2':
+        print(f'to choose the tuning of this preset from this hand count: python -m '
+              f'ttcx_detector.tune {a.video} --presets {a.presets} --truth {a.truth} --out DIR')
     return 0
 
 
