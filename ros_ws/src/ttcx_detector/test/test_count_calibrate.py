@@ -334,6 +334,10 @@ def test_tune_refuses_bad_input_with_exit_2_and_writes_nothing(clip, tmp_path, c
              '--fit-s', 'outside')
     _refused(capsys, ['tune', str(video), '--presets', str(presets)] + base + ['--keys', 'colour'],
              '--keys', 'colour')
+    _refused(capsys, ['tune', str(video), '--presets', str(presets)] + base + ['--folds', '3'],
+             '--folds 3')
+    _refused(capsys, ['tune', str(video), '--presets', str(presets)] + base + ['--sweeps', '0'],
+             '--sweeps 0')
     bad_truth = tmp_path / 'truth.csv'
     bad_truth.write_text('link,frame,class\n9-9,3,car\n')
     _refused(capsys, ['tune', str(video), '--presets', str(presets), '--truth', str(bad_truth),

@@ -283,6 +283,11 @@ def tune_video(video, presets_file, truth_file, out, orientation: int = 0,
     bad = [k for k in keys if k not in SEARCH]
     if bad or not keys:
         raise CountError(f'--keys {",".join(keys)}: expected some of {", ".join(SEARCH)}')
+    if folds not in (0, 1, 2):
+        raise CountError(f'--folds {folds}: 0 (none) or 2')
+    if sweeps < 1 or not min_gain >= 0 or not match_s > 0:
+        raise CountError(f'--sweeps {sweeps} / --min-gain {min_gain:g} / --match-s {match_s:g}: '
+                         'expected sweeps >= 1, a gain >= 0 and a match window > 0 s')
     clip = Clip(video, presets_file, orientation, learn_s)
     truth = read_truth(truth_file, [b.link_id for b in clip.view.bands])
     own = dict(getattr(clip.view, 'tuning', {}) or {})
@@ -307,8 +312,6 @@ def tune_video(video, presets_file, truth_file, out, orientation: int = 0,
     cv = None
     if folds == 2:
         cv = cross_validate(clip, truth, start, sweeps, match_s, log, say, min_gain, keys)
-    elif folds not in (0, 1):
-        raise CountError(f'--folds {folds}: 0 (none) or 2')
     tuned, cost = fit(clip, truth, a, b, start, sweeps, match_s, log, say, min_gain, keys)
     if not quiet:
         sys.stderr.write('\n')
