@@ -35,7 +35,7 @@ def network_json(net) -> Dict:
     pos, source = node_positions(net.nodes, net.links)
     return {
         'name': net.name, 'step_s': net.step_s, 'fingerprint': net.fingerprint(),
-        'coordinates': source, 'lefthand': bool(getattr(net, 'lefthand', False)),
+        'coordinates': source, 'lefthand': bool(net.lefthand),
         'nodes': [{'id': nd.id, 'kind': nd.kind, 'x': round(pos[nd.id][0], 2),
                    'y': round(pos[nd.id][1], 2)} for nd in net.nodes],
         'links': [{'id': lk.id, 'from': lk.from_node, 'to': lk.to_node,

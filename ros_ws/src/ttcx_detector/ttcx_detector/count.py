@@ -153,6 +153,31 @@ def truncated(n: int, expected: int) -> bool:
     return bool(expected) and n < 0.95 * expected - 2
 
 
+def iter_frames(cap, frame, view, video, expected: int, max_frames: int = 0):
+    """The frames of a video ``open_video`` opened, from the first it read, each checked against
+    the preset's size (CountError naming the frame); the capture is released when they end,
+    and a video that ended well before its header said (``truncated``) raises CountError then
+    (not when ``max_frames`` stopped it)."""
+    n = 0
+    try:
+        while frame is not None:
+            if (frame.shape[1], frame.shape[0]) != (view.width, view.height):
+                raise CountError(f'{video}: frame {n} is {frame.shape[1]}x{frame.shape[0]}, '
+                                 f'the others {view.width}x{view.height}')
+            yield frame
+            n += 1
+            if max_frames and n >= max_frames:
+                return
+            ok, frame = cap.read()
+            if not ok:
+                frame = None
+    finally:
+        cap.release()
+    if not max_frames and truncated(n, expected):
+        raise CountError(f'{video}: truncated or damaged: {n} frames could be read of the '
+                         f'{expected} its header announces')
+
+
 def count_video(video, presets_file, out, truth=None, orientation: int = 0,
                 interval_s: float = 60.0, backend: str = 'mog2', weights: str = '',
                 learn_s: float = 1.0, write_video: bool = False, sheet: int = 12,
@@ -182,40 +207,30 @@ def count_video(video, presets_file, out, truth=None, orientation: int = 0,
                                      (view.width, view.height))
         bar = Progress(total, quiet)
         n, t_proc = 0, 0.0
-        while frame is not None:
-            if (frame.shape[1], frame.shape[0]) != (view.width, view.height):
-                raise CountError(f'{video}: frame {n} is {frame.shape[1]}x{frame.shape[0]}, '
-                                 f'the others {view.width}x{view.height}')
-            t = n / rate
-            c0 = time.process_time()
-            for idx, k, obs, res in counter.feed(frame, t, 1.0 / rate):
-                rows.extend(_rows(idx, interval_s, obs, res, view))
-            t_proc += time.process_time() - c0
-            core = counter.core
-            for te, lid, tid in core.events:  # drained: the core keeps only the latest
-                crossings.append({'frame': n, 'time_s': round(te, 3), 'link': lid,
-                                  'track': tid})
-            core.events.clear()
-            if writer is not None or n in sheet_at:
-                img = annotate(frame, core)
-                cv2.putText(img, f'frame {n}  t {t:.1f} s', (6, view.height - 8),
-                            cv2.FONT_HERSHEY_SIMPLEX, 0.45, (255, 255, 255), 1, cv2.LINE_AA)
-                if writer is not None:
-                    writer.write(img)
-                if n in sheet_at:
-                    tiles.append(img)
-            n += 1
-            bar.update(n)
-            if max_frames and n >= max_frames:
-                break
-            ok, frame = cap.read()
-            if not ok:
-                frame = None
-        bar.done()
-        cap.release()
-        if not max_frames and truncated(n, expected):
-            raise CountError(f'{video}: truncated or damaged: {n} frames could be read of the '
-                             f'{expected} its header announces')
+        try:
+            for frame in iter_frames(cap, frame, view, video, expected, max_frames):
+                t = n / rate
+                c0 = time.process_time()
+                for idx, k, obs, res in counter.feed(frame, t, 1.0 / rate):
+                    rows.extend(_rows(idx, interval_s, obs, res, view))
+                t_proc += time.process_time() - c0
+                core = counter.core
+                for te, lid, tid in core.events:  # drained: the core keeps only the latest
+                    crossings.append({'frame': n, 'time_s': round(te, 3), 'link': lid,
+                                      'track': tid})
+                core.events.clear()
+                if writer is not None or n in sheet_at:
+                    img = annotate(frame, core)
+                    cv2.putText(img, f'frame {n}  t {t:.1f} s', (6, view.height - 8),
+                                cv2.FONT_HERSHEY_SIMPLEX, 0.45, (255, 255, 255), 1, cv2.LINE_AA)
+                    if writer is not None:
+                        writer.write(img)
+                    if n in sheet_at:
+                        tiles.append(img)
+                n += 1
+                bar.update(n)
+        finally:
+            bar.done()
         if counter.core is not None and counter.core.observed_s > 0:  # the last, partial one
             idx, k, obs, res = counter.close()
             rows.extend(_rows(idx, interval_s, obs, res, view))

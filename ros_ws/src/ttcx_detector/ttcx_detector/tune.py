@@ -49,8 +49,8 @@ import numpy as np
 import yaml
 
 from .backends import Mog2Detector
-from .count import (CountError, detector_kwargs, load_preset, match, open_video, read_truth,
-                    truncated, video_parser)
+from .count import (CountError, detector_kwargs, iter_frames, load_preset, match, open_video,
+                    read_truth, video_parser)
 from .outputs import StagedDir
 from .pipeline import CountingCore
 
@@ -129,20 +129,8 @@ class Clip:
                                learn_frames=self.learn, shadows=bool(shadows))
             cap, frame, _, _ = open_video(self.video, self.view, self.presets_file,
                                           self.orientation)
-            out = []
-            while frame is not None:
-                if (frame.shape[1], frame.shape[0]) != (self.view.width, self.view.height):
-                    cap.release()
-                    raise CountError(f'{self.video}: frame {len(out)} is {frame.shape[1]}x'
-                                     f'{frame.shape[0]}, the others {self.view.width}x'
-                                     f'{self.view.height}')
-                out.append(det.detect(frame)[0])
-                ok, frame = cap.read()
-                frame = frame if ok else None
-            cap.release()
-            if truncated(len(out), self.expected):
-                raise CountError(f'{self.video}: truncated or damaged: {len(out)} frames could '
-                                 f'be read of the {self.expected} its header announces')
+            out = [det.detect(f)[0] for f in iter_frames(cap, frame, self.view, self.video,
+                                                         self.expected)]
             self.cache[key] = out
             self.n_frames = len(out)
             self.passes += 1
