@@ -152,3 +152,54 @@ def test_a_tracks_speed_holds_against_duplicated_frames_and_a_jumping_box():
     assert np.isnan(track_speed(path[:2]))  # too few samples
     fast = [(j / 10.0, (MAX_SPEED_M_S + 10.0) * j / 10.0) for j in range(10)]
     assert np.isnan(track_speed(fast))  # faster than any vehicle: a tracking error
+
+
+class _Queue:
+    """Two cars 1 m apart (a queue seen along the road) at 5 m/s on band 0: one blob until
+    ``split_at`` m (the front car's front), two boxes after it; ``t`` as in ``_Boxes``."""
+
+    def __init__(self, view, split_at):
+        self.view, self.split_at, self.t = view, split_at, 0.0
+
+    def reset(self):
+        pass
+
+    def _box(self, x0, x1):
+        b = self.view.bands[0]
+        ys = (b.y0_m + 0.5, b.y0_m + b.lane_w_m - 0.5)
+        px = self.view.to_px([[x, y] for x in (x0, x1) for y in ys])
+        return [*px.min(axis=0), *px.max(axis=0)]
+
+    def detect(self, frame):
+        front = 5.0 + 5.0 * self.t
+        if front > self.view.length_m - 1:
+            out = []
+        elif front < self.split_at:
+            out = [self._box(front - 10.0, front)]
+        else:
+            out = [self._box(front - 4.5, front), self._box(front - 10.0, front - 5.5)]
+        return np.asarray(out, np.float64).reshape(-1, 4), np.ones(len(out))
+
+
+def _count_queue(split_at, tuning):
+    from ttcx_detector.pipeline import Preset
+    v = perspective_view(640, 360, 60.0, [Band('a', 0.0, 1, 1)])
+    view = Preset(v.width, v.height, v.length_m, v.bands, v.homography, (30.0,), 'line', tuning)
+    det = _Queue(view, split_at)
+    core = CountingCore(view, detector=det, frame_rate=10.0)
+    frame = np.zeros((view.height, view.width), np.uint8)
+    for k in range(150):
+        det.t = k * 0.1
+        core.process(frame, det.t, 0.1)
+    return core.close_interval()[0].count
+
+
+def test_two_cars_that_cross_as_one_blob_and_part_past_the_line_count_twice_when_asked():
+    """Tuning split_born_m (intersection_far's queue): the car behind, first seen out of the
+    counted blob 1.5-2 m past the line, counts too; off by default, and not when it is first
+    seen farther past the line than the preset allows."""
+    # the blob parts when the rear car (front - 10 .. front - 5.5) is past the line at 30 m
+    assert _count_queue(41.5, {}) == 1
+    assert _count_queue(41.5, {'split_born_m': 4.5}) == 2
+    assert _count_queue(41.5, {'split_born_m': 1.0}) == 1
+    assert _count_queue(52.0, {'split_born_m': 4.5}) == 1  # parted 12-16 m past the line

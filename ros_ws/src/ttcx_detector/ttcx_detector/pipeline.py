@@ -61,7 +61,12 @@ TRACK_HIGH_SCORE = 0.25  # ByteTrack's first association; lower scores go to the
 TUNING_KEYS = {'shadows': bool, 'min_width_m': float, 'split_width_m': float,
                'join_gap_m': float, 'track_buffer_s': float, 'loop_length_m': float,
                'loop_on': float, 'loop_off': float, 'min_area': int, 'var_threshold': float,
-               'anchor_lift': float, 'min_track_s': float, 'band_margin_m': float}
+               'anchor_lift': float, 'min_track_s': float, 'band_margin_m': float,
+               'split_born_m': float}
+#: ``split_born_m``: a track first seen out of the box a counted track had this recently
+SPLIT_LOOK_S = 1.0
+#: ... and holding at least this share of its first box inside that box
+SPLIT_INSIDE = 0.5
 
 
 @dataclass(frozen=True)
@@ -358,6 +363,8 @@ class CountingCore:
         self.last_tracks = (np.zeros((0, 4)), np.zeros(0, int))  # boxes, ids of the last frame
         self.born: Dict[int, Tuple[float, float]] = {}  # track id -> (time, x_m) first seen
         self.pending: Dict[int, Tuple[str, float]] = {}  # crossed, not yet old enough to count
+        self.split_from: Dict[int, int] = {}  # track id -> the counted track it came out of
+        self.counted_boxes: Deque[Tuple[float, int, np.ndarray]] = deque()  # the last second's
         self.count_from = None  # time of the first frame after a reset (counting starts)
         self.forget_at = -np.inf  # video time of the next pass that forgets old tracks
         self.forget_after = max(FORGET_S, 2 * buffer / 30.0 + 5.0)
@@ -457,9 +464,11 @@ class CountingCore:
             if crossed:
                 self.counted[band.link_id].add(int(tid))
                 self.pending[int(tid)] = (band.link_id, track_speed(self.paths[int(tid)]))
+        live = {int(i) for i in ids}
+        if self.tuning.get('split_born_m', 0.0) > 0:
+            self._split_born(t, xyxy, ids, live, line_of, lift)
         # a crossing counts once its track has lived min_track_s (a piece of a vehicle, a
         # shadow or a flicker that crosses and vanishes is not a vehicle)
-        live = {int(i) for i in ids}
         min_age = self.tuning.get('min_track_s', 0.0)
         for tid in list(self.pending):
             if tid not in live:
@@ -479,6 +488,58 @@ class CountingCore:
             self.forget_at = t + FORGET_S
             self.forget_tracks(t)
 
+    def _split_born(self, t: float, xyxy: np.ndarray, ids: np.ndarray, live: set,
+                    line_of: Mapping[str, float], lift: float):
+        """Tuning ``split_born_m``: two vehicles that crossed a line as one blob (a queue seen
+        along the road, the one behind hidden in the other's box) and separate past it. A track
+        first seen (after counting started and the backfill's seconds) with at least
+        ``SPLIT_INSIDE`` of its box inside the box that a track counted on a line had in the
+        last ``SPLIT_LOOK_S`` is marked; for its first 5 s, from its third sample, it counts on
+        that line once it is in the same band, was first seen at most ``split_born_m`` past
+        the line and has moved from there in the band's direction (then, as every crossing,
+        once it has lived ``min_track_s``).
+        A bus or truck broken into pieces past the line counts twice under this rule: a preset
+        turns it on where queues are seen along the road (``ttcx_detector.tune`` can choose
+        it)."""
+        counted = set().union(*self.counted.values())
+        recent = self.counted_boxes
+        while recent and recent[0][0] < t - SPLIT_LOOK_S - 1e-9:
+            recent.popleft()
+        late = self.count_from is not None and t > self.count_from + self.backfill_s
+        for b, tid in zip(xyxy, ids):
+            tid = int(tid)
+            if tid < 0:
+                continue
+            if late and self.born.get(tid, (None,))[0] == t and len(self.tracks[tid]) == 1:
+                area = max(float((b[2] - b[0]) * (b[3] - b[1])), 1e-6)
+                for _, pid, pb in recent:
+                    w = min(b[2], pb[2]) - max(b[0], pb[0])
+                    h = min(b[3], pb[3]) - max(b[1], pb[1])
+                    if pid != tid and w > 0 and h > 0 and w * h / area >= SPLIT_INSIDE:
+                        self.split_from[tid] = pid
+                        break
+        for b, tid in zip(xyxy, ids):
+            if int(tid) in counted:
+                recent.append((t, int(tid), np.array(b, np.float64)))
+        reach = self.tuning['split_born_m']
+        for tid in list(self.split_from):
+            if t - self.born[tid][0] > 5.0:
+                del self.split_from[tid]
+                continue
+            hist = self.tracks[tid]
+            if tid not in live or len(hist) < 3:
+                continue
+            band = self._band(float(np.median([h[2] for h in hist])) - lift)
+            if band is None or self.split_from[tid] not in self.counted[band.link_id] or \
+                    tid in self.counted[band.link_id]:
+                continue
+            born_x = self.born[tid][1]
+            past = (born_x - line_of[band.link_id]) * band.direction
+            if 0 <= past <= reach and np.sign(hist[-1][1] - born_x) == band.direction:
+                del self.split_from[tid]
+                self.counted[band.link_id].add(tid)
+                self.pending[tid] = (band.link_id, track_speed(self.paths[tid]))
+
     def forget_tracks(self, t: float):
         """Drop what is kept of every track not seen since ``t - forget_after`` (a node that
         counts for days would otherwise keep every track it ever saw)."""
@@ -489,6 +550,7 @@ class CountingCore:
             self.paths.pop(tid, None)
             self.born.pop(tid, None)
             self.pending.pop(tid, None)
+            self.split_from.pop(tid, None)
             for ids in self.counted.values():
                 ids.discard(tid)
 

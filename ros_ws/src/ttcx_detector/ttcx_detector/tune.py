@@ -57,13 +57,14 @@ from .pipeline import CountingCore
 #: what each searched key means when a preset does not set it (the pipeline's own defaults)
 DEFAULTS = {'shadows': False, 'var_threshold': 25.0, 'min_area': 60, 'min_width_m': 0.0,
             'join_gap_m': 0.0, 'split_width_m': 0.0, 'track_buffer_s': 1.0,
-            'min_track_s': 0.0, 'anchor_lift': 0.9, 'band_margin_m': 0.0}
+            'min_track_s': 0.0, 'anchor_lift': 0.9, 'band_margin_m': 0.0, 'split_born_m': 0.0}
 #: the candidate values of every searched key, in the order they are tried
 SEARCH = {'shadows': (False, True), 'var_threshold': (16.0, 25.0, 40.0, 64.0),
           'min_area': (30, 60, 120), 'min_width_m': (0.0, 0.5, 1.0, 1.5),
           'join_gap_m': (0.0, 1.5, 3.0, 5.0), 'split_width_m': (0.0, 5.0, 7.0),
           'track_buffer_s': (1.0, 2.0, 3.0), 'min_track_s': (0.0, 0.3, 0.5, 1.0),
-          'anchor_lift': (0.9, 1.3, 1.8, 2.4), 'band_margin_m': (0.0, 1.0, 1.75, 2.5)}
+          'anchor_lift': (0.9, 1.3, 1.8, 2.4), 'band_margin_m': (0.0, 1.0, 1.75, 2.5),
+          'split_born_m': (0.0, 3.0, 4.5, 6.0)}
 #: the background subtractor's keys: a new value means a new pass over the video
 DETECTOR_KEYS = ('shadows', 'var_threshold', 'min_area')
 #: where a preset without tuning starts: the setting chosen on the benchmark's three tuning
