@@ -81,6 +81,11 @@ def test_count_writes_counts_crossings_sheet_and_errors_against_the_truth(clip, 
     assert len(_rows(out / 'crossings.csv')) == sum(int(r['count']) for r in rows)
     sheet = cv2.imread(str(out / 'sheet.png'))
     assert sheet is not None and sheet.shape[1] == 1278
+    timeline = cv2.imread(str(out / 'timeline.png'))  # every crossing against the hand count
+    assert timeline is not None and timeline.shape[1] > 600
+    # the pairing it colours by (and errors.csv's matched): one to one, nearest, within tol
+    assert count.pairing([10, 50, 52, 200], [11, 51, 90], 3) == [(10, 11), (50, 51)]
+    assert count.match([5, 6], [5], 1) == 1
     cap = cv2.VideoCapture(str(out / 'annotated.mp4'))
     assert cap.isOpened() and cap.get(cv2.CAP_PROP_FRAME_COUNT) >= 590
 
@@ -316,6 +321,9 @@ def test_tune_mends_a_bad_setting_from_a_hand_count_and_the_node_counts_what_it_
         assert abs(int(cv[lid]['our_count']) - n) <= max(1, 0.15 * n), cv
         assert int(cv[lid]['start_count']) <= n // 3
     assert len(_rows(out / 'search.csv')) == s['settings_tried'] >= 5
+    assert {lid: len(f) for lid, f in s['cv']['crossings'].items()} == \
+        {lid: int(r['our_count']) for lid, r in cv.items()}
+    assert cv2.imread(str(out / 'timeline.png')) is not None
     assert presets_from_yaml(out / 'presets.yaml')[0].tuning == s['tuning']
     again = tmp_path / 'again'
     assert count.main([str(video), '--presets', str(out / 'presets.yaml'), '--out', str(again),

@@ -8,7 +8,9 @@ Writes into DIR (all files or none): ``counts.csv`` (per interval, link directio
 veh/h, mean speed), ``crossings.csv`` (every counted crossing: frame, time, link, track),
 ``sheet.png`` (a contact sheet of annotated frames: lines, tracks, counts so far),
 ``annotated.mp4`` with ``--video``, and with ``--truth`` ``errors.csv`` (per link direction:
-hand count, our count, error %, crossings matched within ``--match-s``) and ``summary.json``.
+hand count, our count, error %, crossings matched within ``--match-s``) and ``timeline.png``
+(every crossing against the hand count: paired, counted but not by hand, missed), and
+``summary.json``.
 The pipeline is the node's (``ttcx_detector.pipeline.IntervalCounter`` on a
 ``ttcx_detector.backends`` detector). Bad input (a video that cannot be read or is truncated,
 frames of another size than the preset, bad presets, an unknown backend, missing weights, a
@@ -24,9 +26,10 @@ import csv
 import io
 import json
 import sys
+import textwrap
 import time
 from pathlib import Path
-from typing import Dict, List, Mapping, Optional
+from typing import Dict, List, Mapping, Optional, Sequence, Tuple
 
 import cv2
 import numpy as np
@@ -70,12 +73,12 @@ def read_truth(path, links) -> Dict[str, List[int]]:
     return out
 
 
-def match(ours: List[int], truth: List[int], tol: int) -> int:
+def pairing(ours: List[int], truth: List[int], tol: int) -> List[Tuple[int, int]]:
     """Crossings of ours and of the truth paired one to one within ``tol`` frames (greedy in
-    time order): how many pairs."""
+    time order, the nearest of ours for each hand crossing): [(our frame, hand frame)]."""
     ours, truth = sorted(ours), sorted(truth)
     used = [False] * len(ours)
-    pairs = 0
+    out = []
     for f in truth:
         best = None
         for i, g in enumerate(ours):
@@ -84,8 +87,63 @@ def match(ours: List[int], truth: List[int], tol: int) -> int:
                 best = i
         if best is not None:
             used[best] = True
-            pairs += 1
-    return pairs
+            out.append((ours[best], f))
+    return out
+
+
+def match(ours: List[int], truth: List[int], tol: int) -> int:
+    """How many pairs :func:`pairing` makes."""
+    return len(pairing(ours, truth, tol))
+
+
+def timeline_png(path: Path, truth: Mapping[str, List[int]],
+                 series: Sequence[Tuple[str, Mapping[str, List[int]]]], rate: float,
+                 n_frames: int, tol: int, cut: Optional[int] = None,
+                 span: Optional[Tuple[int, int]] = None, title: str = ''):
+    """A picture of every crossing against the hand count: per link direction, the hand
+    count's crossings on the top row and under it one row per series (a setting's counts):
+    green where a crossing pairs with a hand one within ``tol`` frames, orange where it pairs
+    with none (counted, not by hand), a red cross on the row where a hand crossing found none
+    (missed). ``cut``: a frame to mark (the two halves of a cross-validation); ``span``: frames
+    to shade (the stretch a setting was chosen on)."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    links = list(truth)
+    fig, axes = plt.subplots(len(links), 1, squeeze=False, sharex=True,
+                             figsize=(11, 0.9 + (0.45 * (len(series) + 1) + 0.5) * len(links)))
+    for ax, lid in zip(axes[:, 0], links):
+        hand = sorted(truth[lid])
+        labels = [f'hand: {len(hand)}']
+        ax.scatter([f / rate for f in hand], [0] * len(hand), marker='|', s=160, c='k')
+        for k, (name, got) in enumerate(series, start=1):
+            ours = sorted(got.get(lid, []))
+            pairs = pairing(ours, hand, tol)
+            hit = {o for o, _ in pairs}
+            found = {h for _, h in pairs}
+            ax.scatter([f / rate for f in ours if f in hit], [-k] * len(hit), marker='|', s=160,
+                       c='tab:green')
+            false = [f / rate for f in ours if f not in hit]
+            ax.scatter(false, [-k] * len(false), marker='|', s=160, c='tab:orange')
+            missed = [f / rate for f in hand if f not in found]
+            ax.scatter(missed, [-k] * len(missed), marker='x', s=40, c='tab:red')
+            labels.append(f'{name}: {len(ours)} ({len(pairs)} paired)')
+        if cut is not None:
+            ax.axvline(cut / rate, color='0.5', ls='--', lw=1)
+        if span is not None:
+            ax.axvspan(span[0] / rate, span[1] / rate, color='tab:blue', alpha=0.08)
+        ax.set_yticks([-k for k in range(len(labels))], labels)
+        ax.set_ylim(-len(labels) + 0.4, 0.6)
+        ax.set_title(lid, loc='left', fontsize=10)
+        ax.grid(axis='x', alpha=0.3)
+    ax.set_xlim(0, max(n_frames, 1) / rate)
+    ax.set_xlabel(f'video time [s]\ngreen: paired with a hand crossing within {tol / rate:g} s;'
+                  ' orange: not in the hand count; red x: a hand crossing missed', fontsize=9)
+    if title:
+        fig.suptitle(textwrap.fill(title, 110), fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
 
 
 class Progress:
@@ -259,6 +317,10 @@ def count_video(video, presets_file, out, truth=None, orientation: int = 0,
                              'matched': match(ours, truth_frames[lid], tol)})
             _write_csv(tmp / 'errors.csv', errs)
             summary['errors'] = errs
+            timeline_png(tmp / 'timeline.png', truth_frames,
+                         [('ours', {lid: [c['frame'] for c in crossings if c['link'] == lid]
+                                    for lid in links})], rate, n, tol,
+                         title=f'{video.name}: crossings against the hand count')
         (tmp / 'summary.json').write_text(json.dumps(summary, indent=1))
     return summary
 
@@ -314,7 +376,7 @@ def video_parser(prog: str, description: str, truth_help: str, truth_required: b
 
 def main(argv=None) -> int:
     ap = video_parser('python -m ttcx_detector.count', __doc__.split('\n\n')[0],
-                      'hand count CSV (link,frame,class): adds errors.csv')
+                      'hand count CSV (link,frame,class): adds errors.csv and timeline.png')
     ap.add_argument('--interval-s', type=float, default=60.0)
     ap.add_argument('--backend', default='mog2', help='mog2 | yolo')
     ap.add_argument('--weights', default='', help='yolo: a local .onnx or .pt file')

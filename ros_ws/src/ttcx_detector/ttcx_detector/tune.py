@@ -29,8 +29,10 @@ part best, then check it on footage it did not see.
 
 Writes into DIR (all files or none): ``presets.yaml`` (the presets file with this orientation's
 tuning replaced by the one chosen on ``--fit-s``, default the whole video: the file the node
-reads), ``search.csv`` (every evaluation: stretch, setting, cost, counts), ``summary.json`` and,
-with ``--folds 2``, ``cv.csv``. Line counting only: a ``mode: loop`` preset is refused. Bad input
+reads), ``search.csv`` (every evaluation: stretch, setting, cost, counts), ``summary.json``,
+``timeline.png`` (every crossing of the start setting, of the chosen one and, with ``--folds 2``,
+of each half counted with the other's choice, against the hand count) and, with ``--folds 2``,
+``cv.csv``. Line counting only: a ``mode: loop`` preset is refused. Bad input
 (a video that cannot be read, frames of another size, bad presets, a truth file naming an
 unknown link, a fit stretch outside the video) -> a message naming the file and key, exit 2,
 nothing written.
@@ -50,7 +52,7 @@ import yaml
 
 from .backends import Mog2Detector
 from .count import (CountError, detector_kwargs, iter_frames, load_preset, match, open_video,
-                    read_truth, video_parser)
+                    read_truth, timeline_png, video_parser)
 from .outputs import StagedDir
 from .pipeline import CountingCore
 
@@ -237,7 +239,8 @@ def cross_validate(clip: Clip, truth: Mapping[str, List[int]], start: Mapping,
     """Two folds at ``quiet_split``: each half's chosen setting counts the other half.
 
     :return: {split, folds: [{fit, test, tuning}], links: {lid: {hand, ours, matched,
-        start_ours}}} where ``start_ours`` is what ``start`` counts over the same halves."""
+        start_ours}}, crossings: {lid: [frame]}} where ``start_ours`` is what ``start`` counts
+        over the same halves and ``crossings`` what the other half's choice counted."""
     n = clip.frames()
     s = quiet_split(truth, n)
     tol = max(1, int(round(match_s * clip.rate)))
@@ -245,19 +248,23 @@ def cross_validate(clip: Clip, truth: Mapping[str, List[int]], start: Mapping,
     links = {lid: {'hand': 0, 'ours': 0, 'matched': 0, 'start_ours': 0, 'start_matched': 0}
              for lid in truth}
     folds = []
+    crossings: Dict[str, List[int]] = {}  # each half counted with the other half's choice
     for i, (fa, fb) in enumerate(halves):
         ta, tb = halves[1 - i]
         tuned, _ = fit(clip, truth, fa, fb, start, sweeps, match_s, log, say, min_gain, keys)
         folds.append({'fit_frames': [fa, fb], 'test_frames': [ta, tb], 'tuning': tuned})
         part = within(truth, ta, tb)
-        _, per = cost_of(clip.crossings(tuned, ta, tb), part, tol)
+        ours = clip.crossings(tuned, ta, tb)
+        _, per = cost_of(ours, part, tol)
         _, per0 = cost_of(clip.crossings(start, ta, tb), part, tol)
+        for lid in links:
+            crossings.setdefault(lid, []).extend(ours[lid])
         for lid in links:
             for k in ('hand', 'ours', 'matched'):
                 links[lid][k] += per[lid][k]
             links[lid]['start_ours'] += per0[lid]['ours']
             links[lid]['start_matched'] += per0[lid]['matched']
-    return {'split_frame': s, 'folds': folds, 'links': links}
+    return {'split_frame': s, 'folds': folds, 'links': links, 'crossings': crossings}
 
 
 def error_pct(ours: int, hand: int) -> Optional[float]:
@@ -305,8 +312,9 @@ def tune_video(video, presets_file, truth_file, out, orientation: int = 0,
     if not quiet:
         sys.stderr.write('\n')
     tol = max(1, int(round(match_s * clip.rate)))
-    cost0, before = cost_of(clip.crossings(start, a, b), within(truth, a, b), tol)
-    _, after = cost_of(clip.crossings(tuned, a, b), within(truth, a, b), tol)
+    at_start, at_end = clip.crossings(start, a, b), clip.crossings(tuned, a, b)
+    cost0, before = cost_of(at_start, within(truth, a, b), tol)
+    _, after = cost_of(at_end, within(truth, a, b), tol)
     summary = {'video': str(video), 'frames': n, 'fps_video': clip.rate,
                'fit_frames': [a, b], 'start': minimal(start), 'min_gain': min_gain,
                'tuning': tuned,
@@ -343,6 +351,17 @@ def tune_video(video, presets_file, truth_file, out, orientation: int = 0,
                                 r['matched'], r['start_ours'],
                                 error_pct(r['start_ours'], r['hand'])])
         (tmp / 'summary.json').write_text(json.dumps(summary, indent=1))
+        whole = (a, b) == (0, n)  # the picture shows the whole video, the fit stretch shaded
+        series = [('start', at_start if whole else clip.crossings(start, 0, n)),
+                  ('chosen', at_end if whole else clip.crossings(tuned, 0, n))]
+        if cv is not None:
+            series.append(('chosen on the other half', cv['crossings']))
+        timeline_png(tmp / 'timeline.png', truth, series, clip.rate, n, tol,
+                     cut=cv['split_frame'] if cv else None, span=None if whole else (a, b),
+                     title=f'{Path(video).name}: the start setting and the one chosen on frames '
+                     f'{a}:{b}' + (' (shaded)' if not whole else '') +
+                     ('; each half counted with the setting chosen on the other (cut at the '
+                      'dashed line)' if cv else ''))
     return summary
 
 
