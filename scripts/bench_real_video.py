@@ -41,20 +41,6 @@ def sha256(p: Path) -> str:
     return h.hexdigest()
 
 
-def parse_tuning(text: str) -> dict:
-    """``k=v,k=v`` -> a preset's ``tuning`` mapping (keys and types as the pipeline checks)."""
-    from ttcx_detector.pipeline import TUNING_KEYS
-    out = {}
-    for item in filter(None, (t.strip() for t in text.split(','))):
-        k, _, v = item.partition('=')
-        if k not in TUNING_KEYS or not v:
-            raise ValueError(f'{item!r}: expected K=V with K one of '
-                             f'{", ".join(sorted(TUNING_KEYS))}')
-        kind = TUNING_KEYS[k]
-        out[k] = v.lower() in ('1', 'true', 'yes') if kind is bool else kind(v)
-    return out
-
-
 def reference_speeds(path: Path) -> dict:
     """A folder's hand-measured speeds (``speeds.csv``: one vehicle a row, ``link`` and
     ``speed_m_s``; see benchmarks/real_video/README.md) -> {link: (mean m/s, vehicles)}; {}
@@ -108,6 +94,7 @@ def main(argv=None) -> int:
     from ttcx_detector.calibrate import calibrate
     from ttcx_detector.count import count_video, CountError
     from ttcx_detector.tune import error_pct, tune_video
+    from ttcx_detector.pipeline import parse_tuning
     ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     ap.add_argument('--backend', default='mog2')
     ap.add_argument('--weights', default='')

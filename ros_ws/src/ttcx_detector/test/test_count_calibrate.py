@@ -284,6 +284,10 @@ def test_count_refuses_bad_input_with_exit_2_and_writes_nothing(clip, tmp_path, 
                                                     'tuning': {'shadowz': True}}}}))
     _refused(capsys, ['count', str(video), '--presets', str(tune), '--out', str(out)],
              'tuning.shadowz')
+    _refused(capsys, ['count', str(video), '--set', 'shadowz=1'] + base, '--set', 'shadowz')
+    _refused(capsys, ['count', str(video), '--set', 'shadows=maybe'] + base, '--set',
+             "'maybe' is not a bool")
+    _refused(capsys, ['count', str(video), '--set', 'min_area=big'] + base, 'min_area')
     assert not out.exists()
     assert not [f for f in tmp_path.iterdir() if f.name.startswith('.out')]
 
@@ -330,6 +334,14 @@ def test_tune_mends_a_bad_setting_from_a_hand_count_and_the_node_counts_what_it_
                        '--truth', str(truth), '--quiet']) == 0
     errs = {r['link']: int(r['our_count']) for r in _rows(again / 'errors.csv')}
     assert errs == {lid: r['ours'] for lid, r in s['fit_counts'].items()}
+    # count --set tries a setting without writing it: the bad one again, from the good file
+    tried = tmp_path / 'tried'
+    assert count.main([str(video), '--presets', str(out / 'presets.yaml'), '--out', str(tried),
+                       '--truth', str(truth), '--quiet', '--set', 'min_width_m=8']) == 0
+    assert json.loads((tried / 'summary.json').read_text())['tuning']['min_width_m'] == 8.0
+    for r in _rows(tried / 'errors.csv'):
+        assert int(r['our_count']) == s['fit_counts_start'][r['link']]['ours']
+    assert presets_from_yaml(out / 'presets.yaml')[0].tuning == s['tuning']
 
 
 def test_tune_refuses_bad_input_with_exit_2_and_writes_nothing(clip, tmp_path, capsys):

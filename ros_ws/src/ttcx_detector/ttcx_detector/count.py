@@ -2,7 +2,7 @@
 
     ./ttcx run python -m ttcx_detector.count VIDEO --presets P.yaml --out DIR \\
         [--truth T.csv] [--orientation 0] [--interval-s 60] [--backend mog2 --weights W] \\
-        [--video] [--sheet 12] [--quiet]
+        [--set K=V,...] [--video] [--sheet 12] [--quiet]
 
 Writes into DIR (all files or none): ``counts.csv`` (per interval, link direction: count,
 veh/h, mean speed), ``crossings.csv`` (every counted crossing: frame, time, link, track),
@@ -23,6 +23,7 @@ benchmarks/real_video/README.md.
 
 import argparse
 import csv
+import dataclasses
 import io
 import json
 import sys
@@ -36,7 +37,8 @@ import numpy as np
 
 from .backends import DetectorConfigError, make_detector
 from .outputs import StagedDir
-from .pipeline import annotate, CalibrationError, IntervalCounter, presets_from_yaml
+from .pipeline import (annotate, CalibrationError, IntervalCounter, parse_tuning,
+                       presets_from_yaml)
 
 
 class CountError(ValueError):
@@ -239,9 +241,17 @@ def iter_frames(cap, frame, view, video, expected: int, max_frames: int = 0):
 def count_video(video, presets_file, out, truth=None, orientation: int = 0,
                 interval_s: float = 60.0, backend: str = 'mog2', weights: str = '',
                 learn_s: float = 1.0, write_video: bool = False, sheet: int = 12,
-                match_s: float = 1.0, quiet: bool = False, max_frames: int = 0) -> Dict:
-    """Count ``video``; :return: the summary (also written to ``out``); raises CountError."""
+                match_s: float = 1.0, quiet: bool = False, max_frames: int = 0,
+                tuning: Optional[Mapping] = None) -> Dict:
+    """Count ``video``; :return: the summary (also written to ``out``); raises CountError.
+
+    :param tuning: keys that replace those of the preset's ``tuning`` for this count (to try a
+        setting before it goes into the presets file)"""
     presets, view = load_preset(presets_file, orientation)
+    if tuning:
+        view = dataclasses.replace(view, tuning={**(getattr(view, 'tuning', {}) or {}),
+                                                 **tuning})
+        presets = {**presets, orientation: view}
     links = [b.link_id for b in view.bands]
     truth_frames = read_truth(truth, links) if truth else None
     video = Path(video)
@@ -303,7 +313,8 @@ def count_video(video, presets_file, out, truth=None, orientation: int = 0,
         summary = {'video': str(video), 'frames': n, 'fps_video': rate,
                    'fps_processing': n / t_proc if t_proc > 0 else None,
                    'backend': backend, 'orientation': orientation,
-                   'mode': getattr(view, 'mode', 'line'), 'counted': totals,
+                   'mode': getattr(view, 'mode', 'line'),
+                   'tuning': dict(getattr(view, 'tuning', {}) or {}), 'counted': totals,
                    'speed_m_s': {lid: _clip_speed(rows, lid) for lid in links}}
         if truth_frames is not None:
             tol = max(1, int(round(match_s * rate)))
@@ -386,15 +397,23 @@ def main(argv=None) -> int:
     ap.add_argument('--sheet', type=int, default=12, help='frames on the contact sheet')
     ap.add_argument('--match-s', type=float, default=1.0)
     ap.add_argument('--max-frames', type=int, default=0)
+    ap.add_argument('--set', default='', metavar='K=V,...',
+                    help="replace these keys of the preset's tuning for this count (e.g. "
+                    'split_born_m=4.5,shadows=true); the presets file is not changed')
     ap.add_argument('--quiet', action='store_true', help='no progress bar')
     a = ap.parse_args(argv)
     if not a.interval_s > 0:
         print('count: --interval-s must be > 0', file=sys.stderr)
         return 2
     try:
+        over = parse_tuning(a.set)
+    except ValueError as e:
+        print(f'count: --set: {e}', file=sys.stderr)
+        return 2
+    try:
         s = count_video(a.video, a.presets, a.out, a.truth, a.orientation, a.interval_s,
                         a.backend, a.weights, a.learn_s, a.write_video, a.sheet, a.match_s,
-                        a.quiet, a.max_frames)
+                        a.quiet, a.max_frames, over)
     except CountError as e:
         print(f'count: {e}', file=sys.stderr)
         return 2

@@ -84,6 +84,29 @@ class Preset(View):
     tuning: Mapping = field(default_factory=dict)
 
 
+def parse_tuning(text: str) -> Dict:
+    """``K=V,K=V`` -> a preset's ``tuning`` mapping (``TUNING_KEYS``' keys and types; a bool
+    is 1 / true / yes or 0 / false / no); raises ValueError naming the item."""
+    out = {}
+    for item in filter(None, (t.strip() for t in text.split(','))):
+        k, _, v = item.partition('=')
+        k, v = k.strip(), v.strip()
+        if k not in TUNING_KEYS or not v:
+            raise ValueError(f'{item!r}: expected K=V with K one of '
+                             f'{", ".join(sorted(TUNING_KEYS))}')
+        kind = TUNING_KEYS[k]
+        try:
+            if kind is bool:
+                if v.lower() not in ('1', 'true', 'yes', '0', 'false', 'no'):
+                    raise ValueError
+                out[k] = v.lower() in ('1', 'true', 'yes')
+            else:
+                out[k] = kind(v)
+        except ValueError:
+            raise ValueError(f'{item!r}: {v!r} is not a {kind.__name__}') from None
+    return out
+
+
 def line_positions(view: View) -> Tuple[float, ...]:
     """The ground x of each band's counting line: the preset's, else the middle of the view."""
     xs = getattr(view, 'line_x_m', ())
