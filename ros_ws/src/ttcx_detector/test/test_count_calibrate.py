@@ -341,6 +341,13 @@ def test_tune_mends_a_bad_setting_from_a_hand_count_and_the_node_counts_what_it_
     assert json.loads((tried / 'summary.json').read_text())['tuning']['min_width_m'] == 8.0
     for r in _rows(tried / 'errors.csv'):
         assert int(r['our_count']) == s['fit_counts_start'][r['link']]['ours']
+    wrong = cv2.imread(str(tried / 'mistakes.png'))  # the frames of the cars it missed
+    th = int(round((H // 2) * 426 / (W // 2)))  # one tile's height on the 3-wide sheet
+    assert wrong is not None and wrong.shape[1] == 1278 and wrong.shape[0] == 4 * th  # 12
+    assert count.main([str(video), '--presets', str(out / 'presets.yaml'), '--out',
+                       str(tmp_path / 'none'), '--truth', str(truth), '--quiet', '--set',
+                       'min_width_m=8', '--mistakes', '0']) == 0
+    assert not (tmp_path / 'none' / 'mistakes.png').exists()
     assert presets_from_yaml(out / 'presets.yaml')[0].tuning == s['tuning']
 
 

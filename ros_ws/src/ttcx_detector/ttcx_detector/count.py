@@ -8,9 +8,10 @@ Writes into DIR (all files or none): ``counts.csv`` (per interval, link directio
 veh/h, mean speed), ``crossings.csv`` (every counted crossing: frame, time, link, track),
 ``sheet.png`` (a contact sheet of annotated frames: lines, tracks, counts so far),
 ``annotated.mp4`` with ``--video``, and with ``--truth`` ``errors.csv`` (per link direction:
-hand count, our count, error %, crossings matched within ``--match-s``) and ``timeline.png``
-(every crossing against the hand count: paired, counted but not by hand, missed), and
-``summary.json``.
+hand count, our count, error %, crossings matched within ``--match-s``), ``timeline.png``
+(every crossing against the hand count: paired, counted but not by hand, missed) and
+``mistakes.png`` (the annotated frames of those missed and not by hand, ``--mistakes`` of
+them), and ``summary.json``.
 The pipeline is the node's (``ttcx_detector.pipeline.IntervalCounter`` on a
 ``ttcx_detector.backends`` detector). Bad input (a video that cannot be read or is truncated,
 frames of another size than the preset, bad presets, an unknown backend, missing weights, a
@@ -242,11 +243,13 @@ def count_video(video, presets_file, out, truth=None, orientation: int = 0,
                 interval_s: float = 60.0, backend: str = 'mog2', weights: str = '',
                 learn_s: float = 1.0, write_video: bool = False, sheet: int = 12,
                 match_s: float = 1.0, quiet: bool = False, max_frames: int = 0,
-                tuning: Optional[Mapping] = None) -> Dict:
+                tuning: Optional[Mapping] = None, mistakes: int = 12) -> Dict:
     """Count ``video``; :return: the summary (also written to ``out``); raises CountError.
 
     :param tuning: keys that replace those of the preset's ``tuning`` for this count (to try a
-        setting before it goes into the presets file)"""
+        setting before it goes into the presets file)
+    :param mistakes: with a truth file, at most this many annotated frames of missed and of
+        uncounted-by-hand crossings in ``mistakes.png`` (0: none)"""
     presets, view = load_preset(presets_file, orientation)
     if tuning:
         view = dataclasses.replace(view, tuning={**(getattr(view, 'tuning', {}) or {}),
@@ -267,6 +270,10 @@ def count_video(video, presets_file, out, truth=None, orientation: int = 0,
     sheet_at = set(np.linspace(0, max(total - 1, 0), sheet).round().astype(int).tolist()) \
         if sheet > 0 and total else set()
     tiles = []
+    # frames where a mistake may show, kept (half size) until the pairing at the end says which
+    # were: each hand crossing's frame, each of our crossings' frame
+    hand_at = {f for fs in (truth_frames or {}).values() for f in fs} if mistakes > 0 else set()
+    keep = {'hand': {}, 'ours': {}}
     with StagedDir(out) as tmp:
         writer = None
         if write_video:
@@ -283,12 +290,19 @@ def count_video(video, presets_file, out, truth=None, orientation: int = 0,
                     rows.extend(_rows(idx, interval_s, obs, res, view))
                 t_proc += time.process_time() - c0
                 core = counter.core
+                fired = bool(core.events)
                 for te, lid, tid in core.events:  # drained: the core keeps only the latest
                     crossings.append({'frame': n, 'time_s': round(te, 3), 'link': lid,
                                       'track': tid})
                 core.events.clear()
-                if writer is not None or n in sheet_at:
+                wanted = [k for k, on in (('hand', n in hand_at),
+                                          ('ours', fired and truth_frames is not None
+                                           and mistakes > 0))
+                          if on and len(keep[k]) < MISTAKE_FRAMES_KEPT]
+                if writer is not None or n in sheet_at or wanted:
                     img = annotate(frame, core)
+                    for k in wanted:
+                        keep[k][n] = cv2.resize(img, (view.width // 2, view.height // 2))
                     cv2.putText(img, f'frame {n}  t {t:.1f} s', (6, view.height - 8),
                                 cv2.FONT_HERSHEY_SIMPLEX, 0.45, (255, 255, 255), 1, cv2.LINE_AA)
                     if writer is not None:
@@ -309,6 +323,12 @@ def count_video(video, presets_file, out, truth=None, orientation: int = 0,
                    ['frame', 'time_s', 'link', 'track'])
         if tiles:
             cv2.imwrite(str(tmp / 'sheet.png'), contact_sheet(tiles))
+        if truth_frames is not None and mistakes > 0:
+            wrong = mistake_tiles(keep, truth_frames, crossings, max(1, int(round(match_s *
+                                                                                  rate))),
+                                  mistakes)
+            if wrong:
+                cv2.imwrite(str(tmp / 'mistakes.png'), contact_sheet(wrong))
         totals = {lid: sum(r['count'] for r in rows if r['link'] == lid) for lid in links}
         summary = {'video': str(video), 'frames': n, 'fps_video': rate,
                    'fps_processing': n / t_proc if t_proc > 0 else None,
@@ -361,6 +381,36 @@ def _write_csv(path: Path, rows: List[Mapping], fields: Optional[List[str]] = No
         w.writerows(rows)
 
 
+#: frames kept for ``mistakes.png``, of each kind (hand crossings, ours), at half size
+MISTAKE_FRAMES_KEPT = 300
+
+
+def mistake_tiles(keep: Mapping[str, Mapping[int, np.ndarray]],
+                  truth: Mapping[str, List[int]], crossings: List[Mapping], tol: int,
+                  most: int) -> List[np.ndarray]:
+    """The annotated frames of the hand crossings nothing of ours paired with (MISSED) and of
+    our crossings that paired with no hand one (NOT BY HAND), in time order, at most ``most``,
+    each captioned; frames not kept (past ``MISTAKE_FRAMES_KEPT``) are left out."""
+    found = []
+    for lid, hand in truth.items():
+        ours = [c['frame'] for c in crossings if c['link'] == lid]
+        pairs = pairing(ours, hand, tol)
+        hit, seen = {o for o, _ in pairs}, {h for _, h in pairs}
+        found += [(f, 'hand', f'MISSED {lid} (hand, frame {f})') for f in hand if f not in seen]
+        found += [(f, 'ours', f'NOT BY HAND {lid} (frame {f})') for f in ours if f not in hit]
+    out = []
+    for f, kind, text in sorted(found)[:most]:
+        img = keep[kind].get(f)
+        if img is None:
+            continue
+        img = img.copy()
+        cv2.rectangle(img, (0, 0), (img.shape[1], 18), (0, 0, 0), -1)
+        cv2.putText(img, text, (4, 13), cv2.FONT_HERSHEY_SIMPLEX, 0.42,
+                    (80, 80, 255) if kind == 'hand' else (0, 165, 255), 1, cv2.LINE_AA)
+        out.append(img)
+    return out
+
+
 def contact_sheet(tiles: List[np.ndarray], cols: int = 3, width: int = 1280) -> np.ndarray:
     tw = width // cols
     th = int(round(tiles[0].shape[0] * tw / tiles[0].shape[1]))
@@ -395,6 +445,9 @@ def main(argv=None) -> int:
     ap.add_argument('--video', action='store_true', dest='write_video',
                     help='also write annotated.mp4')
     ap.add_argument('--sheet', type=int, default=12, help='frames on the contact sheet')
+    ap.add_argument('--mistakes', type=int, default=12,
+                    help='with --truth: frames of missed / not-by-hand crossings in '
+                    'mistakes.png (0: none)')
     ap.add_argument('--match-s', type=float, default=1.0)
     ap.add_argument('--max-frames', type=int, default=0)
     ap.add_argument('--set', default='', metavar='K=V,...',
@@ -413,7 +466,7 @@ def main(argv=None) -> int:
     try:
         s = count_video(a.video, a.presets, a.out, a.truth, a.orientation, a.interval_s,
                         a.backend, a.weights, a.learn_s, a.write_video, a.sheet, a.match_s,
-                        a.quiet, a.max_frames, over)
+                        a.quiet, a.max_frames, over, a.mistakes)
     except CountError as e:
         print(f'count: {e}', file=sys.stderr)
         return 2
