@@ -323,12 +323,6 @@ def count_video(video, presets_file, out, truth=None, orientation: int = 0,
                    ['frame', 'time_s', 'link', 'track'])
         if tiles:
             cv2.imwrite(str(tmp / 'sheet.png'), contact_sheet(tiles))
-        if truth_frames is not None and mistakes > 0:
-            wrong = mistake_tiles(keep, truth_frames, crossings, max(1, int(round(match_s *
-                                                                                  rate))),
-                                  mistakes)
-            if wrong:
-                cv2.imwrite(str(tmp / 'mistakes.png'), contact_sheet(wrong))
         totals = {lid: sum(r['count'] for r in rows if r['link'] == lid) for lid in links}
         summary = {'video': str(video), 'frames': n, 'fps_video': rate,
                    'fps_processing': n / t_proc if t_proc > 0 else None,
@@ -338,20 +332,21 @@ def count_video(video, presets_file, out, truth=None, orientation: int = 0,
                    'speed_m_s': {lid: _clip_speed(rows, lid) for lid in links}}
         if truth_frames is not None:
             tol = max(1, int(round(match_s * rate)))
+            ours = {lid: [c['frame'] for c in crossings if c['link'] == lid] for lid in links}
             errs = []
             for lid in links:
-                ours = [c['frame'] for c in crossings if c['link'] == lid]
                 hand = len(truth_frames[lid])
                 errs.append({'link': lid, 'hand_count': hand, 'our_count': totals[lid],
                              'error_pct': round(100.0 * (totals[lid] - hand) / hand, 1)
                              if hand else None,
-                             'matched': match(ours, truth_frames[lid], tol)})
+                             'matched': match(ours[lid], truth_frames[lid], tol)})
             _write_csv(tmp / 'errors.csv', errs)
             summary['errors'] = errs
-            timeline_png(tmp / 'timeline.png', truth_frames,
-                         [('ours', {lid: [c['frame'] for c in crossings if c['link'] == lid]
-                                    for lid in links})], rate, n, tol,
+            timeline_png(tmp / 'timeline.png', truth_frames, [('ours', ours)], rate, n, tol,
                          title=f'{video.name}: crossings against the hand count')
+            wrong = mistake_tiles(keep, truth_frames, ours, tol, mistakes)
+            if wrong:
+                cv2.imwrite(str(tmp / 'mistakes.png'), contact_sheet(wrong))
         (tmp / 'summary.json').write_text(json.dumps(summary, indent=1))
     return summary
 
@@ -386,14 +381,14 @@ MISTAKE_FRAMES_KEPT = 300
 
 
 def mistake_tiles(keep: Mapping[str, Mapping[int, np.ndarray]],
-                  truth: Mapping[str, List[int]], crossings: List[Mapping], tol: int,
-                  most: int) -> List[np.ndarray]:
+                  truth: Mapping[str, List[int]], ours_by_link: Mapping[str, List[int]],
+                  tol: int, most: int) -> List[np.ndarray]:
     """The annotated frames of the hand crossings nothing of ours paired with (MISSED) and of
     our crossings that paired with no hand one (NOT BY HAND), in time order, at most ``most``,
     each captioned; frames not kept (past ``MISTAKE_FRAMES_KEPT``) are left out."""
     found = []
     for lid, hand in truth.items():
-        ours = [c['frame'] for c in crossings if c['link'] == lid]
+        ours = ours_by_link[lid]
         pairs = pairing(ours, hand, tol)
         hit, seen = {o for o, _ in pairs}, {h for _, h in pairs}
         found += [(f, 'hand', f'MISSED {lid} (hand, frame {f})') for f in hand if f not in seen]
