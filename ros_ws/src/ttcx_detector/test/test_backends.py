@@ -116,3 +116,40 @@ def test_mog2_is_the_default_and_scores_its_blobs_one():
     assert isinstance(det, Mog2Detector)
     boxes, scores = det.detect(np.zeros((90, 160), np.uint8))
     assert boxes.shape == (0, 4) and scores.shape == (0,)
+
+
+def _stopped_vehicle_frames(det, rng, after=300):
+    """Frames of an empty road, then a bright box that stops there: how many frames the box
+    stays a detection."""
+    road = np.full((60, 60), 100, np.uint8)
+
+    def noisy(f):
+        return np.clip(f + rng.normal(0, 2, f.shape), 0, 255).astype(np.uint8)
+
+    for _ in range(after):
+        det.detect(noisy(road))
+    car = road.copy()
+    car[20:40, 20:40] = 180
+    for n in range(1, 5000):
+        if len(det.detect(noisy(car))[0]) == 0:
+            return n
+    return 5000
+
+
+def test_a_longer_background_memory_keeps_a_stopped_vehicle_in_the_foreground():
+    # OpenCV's own rate: the road's weight falls under the background ratio in ~22 frames
+    quick = _stopped_vehicle_frames(Mog2Detector(), np.random.default_rng(0))
+    kept = _stopped_vehicle_frames(Mog2Detector(memory_frames=900), np.random.default_rng(0))
+    assert quick < 40
+    assert 80 <= kept <= 120  # N ln(1 / 0.9) = 95 frames
+
+
+def test_a_preset_without_a_detector_key_gets_the_detectors_own_value_back():
+    det = Mog2Detector(min_area=80)
+    det.configure(shadows=True, min_area=30, memory_frames=500)  # one orientation's tuning
+    assert (det.shadows, det.min_area, det.memory_frames) == (True, 30, 500)
+    det.configure()  # the camera's next orientation tunes none of them
+    det.reset()
+    assert (det.shadows, det.min_area, det.var_threshold, det.memory_frames) == \
+        (False, 80, 25.0, 0)
+    assert det.rate == -1

@@ -86,6 +86,11 @@ def test_count_writes_counts_crossings_sheet_and_errors_against_the_truth(clip, 
     # the pairing it colours by (and errors.csv's matched): one to one, nearest, within tol
     assert count.pairing([10, 50, 52, 200], [11, 51, 90], 3) == [(10, 11), (50, 51)]
     assert count.match([5, 6], [5], 1) == 1
+    # two crossings in one frame (ours or by hand) are two, paired or not
+    assert count.unpaired([5, 5, 40], [5, 90, 90], 2) == ([5], [5, 40], [90, 90])
+    count.timeline_png(tmp_path / 'twice.png', {'a': [5, 90, 90]}, [('ours', {'a': [5, 5]})],
+                       10.0, 100, 2)
+    assert cv2.imread(str(tmp_path / 'twice.png')) is not None
     cap = cv2.VideoCapture(str(out / 'annotated.mp4'))
     assert cap.isOpened() and cap.get(cv2.CAP_PROP_FRAME_COUNT) >= 590
 

@@ -203,3 +203,17 @@ def test_two_cars_that_cross_as_one_blob_and_part_past_the_line_count_twice_when
     assert _count_queue(41.5, {'split_born_m': 4.5}) == 2
     assert _count_queue(41.5, {'split_born_m': 1.0}) == 1
     assert _count_queue(52.0, {'split_born_m': 4.5}) == 1  # parted 12-16 m past the line
+
+
+def test_stopped_s_sets_the_backgrounds_memory_per_orientation_at_the_frame_rate(view):
+    """Tuning stopped_s (a queue at a red light): how long a stopped vehicle stays foreground
+    becomes MOG2's memory in frames; an orientation without the key has OpenCV's rate back."""
+    import dataclasses
+    core = CountingCore(preset_from_dict({
+        'width': 640, 'height': 360, 'length_m': 60.0, 'tuning': {'stopped_s': 10},
+        'bands': [{'link': '2-1', 'y0_m': 0.0, 'lanes': 2, 'direction': -1}]}),
+        frame_rate=25.0)
+    assert core.detector.memory_frames == 2373  # 10 s x 25 frames/s / ln(1 / 0.9)
+    assert core.detector.rate == pytest.approx(1 / 2373)
+    core.set_preset(dataclasses.replace(core.view, tuning={}))
+    assert core.detector.memory_frames == 0 and core.detector.rate == -1

@@ -37,33 +37,46 @@ class Mog2Detector:
 
     :param shadows: MOG2's shadow detection (a pixel darker than the background by a similar
         factor in every channel is a shadow, not a vehicle): on for real footage with cast
-        shadows; off on the twin's frames, whose dark grey cars it would take for shadows."""
+        shadows; off on the twin's frames, whose dark grey cars it would take for shadows.
+    :param memory_frames: 0 (the default): OpenCV's own learning rate, which starts fast after
+        each reset (1 / (2 × frames seen)) and settles at 1 / ``history``; a vehicle that stops
+        then fades into the background in about 22 frames (under a second at 25 frames/s:
+        the road's weight falls below MOG2's background ratio, 0.9). N > 0: the rate is 1 / N
+        from the first frame after the learnt median, so a stopped vehicle stays foreground
+        for about N / 9 frames (a queue at a red light)."""
 
     name = 'mog2'
 
     def __init__(self, min_area: int = 60, history: int = 200, var_threshold: float = 25.0,
-                 learn_frames: int = 10, shadows: bool = False):
+                 learn_frames: int = 10, shadows: bool = False, memory_frames: int = 0):
         self.min_area = min_area
         self.history, self.var_threshold = history, var_threshold
         self.learn_frames = learn_frames
         self.shadows = shadows
+        self.memory_frames = int(memory_frames)
+        self.made_with = {'shadows': shadows, 'min_area': min_area,
+                          'var_threshold': var_threshold, 'memory_frames': self.memory_frames}
         self.kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
         self.last_mask = None
         self.reset()
 
-    def configure(self, shadows=None, min_area=None, var_threshold=None):
-        """A preset's tuning (takes effect at the next ``reset``)."""
-        if shadows is not None:
-            self.shadows = bool(shadows)
-        if min_area is not None:
-            self.min_area = int(min_area)
-        if var_threshold is not None:
-            self.var_threshold = float(var_threshold)
+    def configure(self, shadows=None, min_area=None, var_threshold=None, memory_frames=None):
+        """A preset's tuning (takes effect at the next ``reset``). A key not given goes back to
+        the value the detector was made with: a preset without ``shadows`` after one with it
+        (a camera's other orientation) does not inherit it."""
+        given = {'shadows': shadows, 'min_area': min_area, 'var_threshold': var_threshold,
+                 'memory_frames': memory_frames}
+        v = {k: self.made_with[k] if x is None else x for k, x in given.items()}
+        self.shadows, self.min_area = bool(v['shadows']), int(v['min_area'])
+        self.var_threshold, self.memory_frames = float(v['var_threshold']), \
+            int(v['memory_frames'])
 
     def reset(self):
         """Forget the background (after a slew the scene is another one)."""
-        self.bg = cv2.createBackgroundSubtractorMOG2(self.history, self.var_threshold,
+        self.bg = cv2.createBackgroundSubtractorMOG2(self.memory_frames or self.history,
+                                                     self.var_threshold,
                                                      detectShadows=self.shadows)
+        self.rate = 1.0 / self.memory_frames if self.memory_frames > 0 else -1
         self.frames = 0
         self.learning = []
         self.last_mask = None
@@ -83,7 +96,7 @@ class Mog2Detector:
                     self.bg.apply(median, learningRate=1.0)
                 self.learning = []
             return _no_boxes()
-        mask = self.bg.apply(gray, learningRate=-1)
+        mask = self.bg.apply(gray, learningRate=self.rate)
         if self.shadows:  # 127 = shadow, 255 = foreground
             mask = cv2.threshold(mask, 200, 255, cv2.THRESH_BINARY)[1]
         mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, self.kernel)

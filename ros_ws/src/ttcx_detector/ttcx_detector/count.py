@@ -30,6 +30,7 @@ import json
 import sys
 import textwrap
 import time
+from collections import Counter
 from pathlib import Path
 from typing import Dict, List, Mapping, Optional, Sequence, Tuple
 
@@ -94,6 +95,16 @@ def pairing(ours: List[int], truth: List[int], tol: int) -> List[Tuple[int, int]
     return out
 
 
+def unpaired(ours: List[int], truth: List[int], tol: int
+             ) -> Tuple[List[int], List[int], List[int]]:
+    """(our crossings that :func:`pairing` pairs, ours it does not, hand crossings it does
+    not), each sorted; frames counted with their multiplicity (two crossings in one frame)."""
+    pairs = pairing(ours, truth, tol)
+    hit, seen = Counter(o for o, _ in pairs), Counter(h for _, h in pairs)
+    return (sorted(hit.elements()), sorted((Counter(ours) - hit).elements()),
+            sorted((Counter(truth) - seen).elements()))
+
+
 def match(ours: List[int], truth: List[int], tol: int) -> int:
     """How many pairs :func:`pairing` makes."""
     return len(pairing(ours, truth, tol))
@@ -121,16 +132,13 @@ def timeline_png(path: Path, truth: Mapping[str, List[int]],
         ax.scatter([f / rate for f in hand], [0] * len(hand), marker='|', s=160, c='k')
         for k, (name, got) in enumerate(series, start=1):
             ours = sorted(got.get(lid, []))
-            pairs = pairing(ours, hand, tol)
-            hit = {o for o, _ in pairs}
-            found = {h for _, h in pairs}
-            ax.scatter([f / rate for f in ours if f in hit], [-k] * len(hit), marker='|', s=160,
-                       c='tab:green')
-            false = [f / rate for f in ours if f not in hit]
-            ax.scatter(false, [-k] * len(false), marker='|', s=160, c='tab:orange')
-            missed = [f / rate for f in hand if f not in found]
-            ax.scatter(missed, [-k] * len(missed), marker='x', s=40, c='tab:red')
-            labels.append(f'{name}: {len(ours)} ({len(pairs)} paired)')
+            hit, false, missed = unpaired(ours, hand, tol)
+            for frames, mark, size, colour in ((hit, '|', 160, 'tab:green'),
+                                               (false, '|', 160, 'tab:orange'),
+                                               (missed, 'x', 40, 'tab:red')):
+                ax.scatter([f / rate for f in frames], [-k] * len(frames), marker=mark,
+                           s=size, c=colour)
+            labels.append(f'{name}: {len(ours)} ({len(hit)} paired)')
         if cut is not None:
             ax.axvline(cut / rate, color='0.5', ls='--', lw=1)
         if span is not None:
@@ -388,11 +396,9 @@ def mistake_tiles(keep: Mapping[str, Mapping[int, np.ndarray]],
     each captioned; frames not kept (past ``MISTAKE_FRAMES_KEPT``) are left out."""
     found = []
     for lid, hand in truth.items():
-        ours = ours_by_link[lid]
-        pairs = pairing(ours, hand, tol)
-        hit, seen = {o for o, _ in pairs}, {h for _, h in pairs}
-        found += [(f, 'hand', f'MISSED {lid} (hand, frame {f})') for f in hand if f not in seen]
-        found += [(f, 'ours', f'NOT BY HAND {lid} (frame {f})') for f in ours if f not in hit]
+        _, false, missed = unpaired(ours_by_link[lid], hand, tol)
+        found += [(f, 'hand', f'MISSED {lid} (hand, frame {f})') for f in missed]
+        found += [(f, 'ours', f'NOT BY HAND {lid} (frame {f})') for f in false]
     out = []
     for f, kind, text in sorted(found)[:most]:
         img = keep[kind].get(f)

@@ -17,6 +17,7 @@ Presets come from YAML (``preset_from_dict``); a calibration whose homography is
 invertible, or a band that is malformed, is refused with the reason.
 """
 
+import math
 from collections import Counter, defaultdict, deque
 from dataclasses import dataclass, field
 from typing import Deque, Dict, List, Mapping, Optional, Tuple
@@ -62,7 +63,9 @@ TUNING_KEYS = {'shadows': bool, 'min_width_m': float, 'split_width_m': float,
                'join_gap_m': float, 'track_buffer_s': float, 'loop_length_m': float,
                'loop_on': float, 'loop_off': float, 'min_area': int, 'var_threshold': float,
                'anchor_lift': float, 'min_track_s': float, 'band_margin_m': float,
-               'split_born_m': float}
+               'split_born_m': float, 'stopped_s': float}
+#: ``stopped_s``: frames a stopped vehicle stays foreground per frame of MOG2's memory
+STOPPED_PER_MEMORY = math.log(1 / 0.9)
 #: ``split_born_m``: a track first seen out of the box a counted track had this recently
 SPLIT_LOOK_S = 1.0
 #: ... and holding at least this share of its first box inside that box
@@ -115,6 +118,18 @@ def line_positions(view: View) -> Tuple[float, ...]:
 
 def tuning_of(view: View) -> Mapping:
     return getattr(view, 'tuning', {}) or {}
+
+
+def detector_tuning(tuning: Mapping, frame_rate: float) -> Dict:
+    """The part of a preset's tuning the ``mog2`` backend reads (``configure``'s keys):
+    ``stopped_s`` (how long a vehicle that stops stays foreground) becomes the background's
+    memory in frames at this frame rate: the road's weight (1 - 1/N)^n falls below MOG2's
+    background ratio 0.9 after n = N ln(1/0.9) frames."""
+    out = {k: tuning[k] for k in ('shadows', 'min_area', 'var_threshold') if k in tuning}
+    if tuning.get('stopped_s', 0) > 0:
+        out['memory_frames'] = max(10, int(round(tuning['stopped_s'] * frame_rate
+                                                 / STOPPED_PER_MEMORY)))
+    return out
 
 
 def preset_from_dict(d: Mapping, where: str = 'preset') -> View:
@@ -373,9 +388,7 @@ class CountingCore:
                                         track_activation_threshold=TRACK_NEW_SCORE,
                                         high_conf_det_threshold=TRACK_HIGH_SCORE)
         if hasattr(self.detector, 'configure'):
-            self.detector.configure(**{k: self.tuning[k] for k in
-                                       ('shadows', 'min_area', 'var_threshold')
-                                       if k in self.tuning})
+            self.detector.configure(**detector_tuning(self.tuning, self.frame_rate))
         self.detector.reset()
         self.loops = LoopZones(view, self.tuning.get('loop_length_m', 3.0),
                                self.tuning.get('loop_on', 0.35),

@@ -54,21 +54,22 @@ from .backends import Mog2Detector
 from .count import (CountError, detector_kwargs, iter_frames, load_preset, match, open_video,
                     read_truth, timeline_png, video_parser)
 from .outputs import StagedDir
-from .pipeline import CountingCore
+from .pipeline import CountingCore, detector_tuning
 
 #: what each searched key means when a preset does not set it (the pipeline's own defaults)
 DEFAULTS = {'shadows': False, 'var_threshold': 25.0, 'min_area': 60, 'min_width_m': 0.0,
             'join_gap_m': 0.0, 'split_width_m': 0.0, 'track_buffer_s': 1.0,
-            'min_track_s': 0.0, 'anchor_lift': 0.9, 'band_margin_m': 0.0, 'split_born_m': 0.0}
+            'min_track_s': 0.0, 'anchor_lift': 0.9, 'band_margin_m': 0.0, 'split_born_m': 0.0,
+            'stopped_s': 0.0}
 #: the candidate values of every searched key, in the order they are tried
 SEARCH = {'shadows': (False, True), 'var_threshold': (16.0, 25.0, 40.0, 64.0),
           'min_area': (30, 60, 120), 'min_width_m': (0.0, 0.5, 1.0, 1.5),
           'join_gap_m': (0.0, 1.5, 3.0, 5.0), 'split_width_m': (0.0, 5.0, 7.0),
           'track_buffer_s': (1.0, 2.0, 3.0), 'min_track_s': (0.0, 0.3, 0.5, 1.0),
           'anchor_lift': (0.9, 1.3, 1.8, 2.4), 'band_margin_m': (0.0, 1.0, 1.75, 2.5),
-          'split_born_m': (0.0, 3.0, 4.5, 6.0)}
+          'split_born_m': (0.0, 3.0, 4.5, 6.0), 'stopped_s': (0.0, 1.0, 2.5, 5.0)}
 #: the background subtractor's keys: a new value means a new pass over the video
-DETECTOR_KEYS = ('shadows', 'var_threshold', 'min_area')
+DETECTOR_KEYS = ('shadows', 'var_threshold', 'min_area', 'stopped_s')
 #: where a preset without tuning starts: the setting chosen on the benchmark's three tuning
 #: clips (benchmarks/real_video/README.md, "a common setting")
 REAL_FOOTAGE = {'join_gap_m': 3.0, 'min_track_s': 0.5, 'track_buffer_s': 2.0,
@@ -127,9 +128,9 @@ class Clip:
     def boxes(self, tuning: Mapping) -> List[np.ndarray]:
         key = self.detector_key(tuning)
         if key not in self.cache:
-            shadows, var, area = key
-            det = Mog2Detector(min_area=int(area), var_threshold=float(var),
-                               learn_frames=self.learn, shadows=bool(shadows))
+            det = Mog2Detector(learn_frames=self.learn)
+            det.configure(**detector_tuning(dict(zip(DETECTOR_KEYS, key)), self.rate))
+            det.reset()
             cap, frame, _, _ = open_video(self.video, self.view, self.presets_file,
                                           self.orientation)
             out = [det.detect(f)[0] for f in iter_frames(cap, frame, self.view, self.video,
