@@ -356,6 +356,16 @@ def test_tune_mends_a_bad_setting_from_a_hand_count_and_the_node_counts_what_it_
     assert presets_from_yaml(out / 'presets.yaml')[0].tuning == s['tuning']
 
 
+def test_a_value_for_each_scene_is_chosen_without_that_scenes_hand_count():
+    # each scene gets what the others favour, not its own best (a's is 2, b's is 1)
+    errors = {1: {('a', 'x'): 30.0, ('b', 'x'): 0.0, ('c', 'x'): 20.0, ('c', 'y'): 20.0},
+              2: {('a', 'x'): 10.0, ('b', 'x'): 50.0, ('c', 'x'): 0.0, ('c', 'y'): 10.0}}
+    assert tune.leave_one_scene_out([1, 2], errors) == {'a': 1, 'b': 2, 'c': 1}
+    # ties go to the earlier value; a scene alone gets the first
+    assert tune.leave_one_scene_out([2, 1], {2: {('a', 'x'): 5.0}, 1: {('a', 'x'): 0.0}}) == \
+        {'a': 2}
+
+
 def test_tune_refuses_bad_input_with_exit_2_and_writes_nothing(clip, tmp_path, capsys):
     video, presets, truth, _ = clip
     out = tmp_path / 'out'

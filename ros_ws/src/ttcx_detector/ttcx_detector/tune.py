@@ -272,6 +272,21 @@ def error_pct(ours: int, hand: int) -> Optional[float]:
     return round(100.0 * (ours - hand) / hand, 1) if hand else None
 
 
+def leave_one_scene_out(values: Sequence, errors: Mapping) -> Dict:
+    """One value of a key for every scene, chosen without that scene's hand count: ``errors``
+    {value: {(scene, direction): |error| %}} (the same directions for every value) -> {scene:
+    the value with the lowest mean |error| over the other scenes' directions} (ties: the
+    earlier value; a scene alone gets the first)."""
+    scenes = sorted({sc for sc, _ in errors[values[0]]})
+    out = {}
+    for sc in scenes:
+        def cost(i):
+            rest = [e for (c, _), e in errors[values[i]].items() if c != sc]
+            return (sum(rest) / len(rest) if rest else 0.0, i)
+        out[sc] = values[min(range(len(values)), key=cost)]
+    return out
+
+
 def tune_video(video, presets_file, truth_file, out, orientation: int = 0,
                fit_s: Optional[Tuple[float, float]] = None, folds: int = 0, sweeps: int = 2,
                match_s: float = 2.0, learn_s: float = 1.0, quiet: bool = False,
