@@ -6,7 +6,7 @@ import pytest
 
 from ttcx_core.geometry import Band, perspective_view
 from ttcx_detector.pipeline import (CalibrationError, check_homography, count_clip,
-                                    CountingCore, preset_from_dict)
+                                    CountingCore, parse_tuning, preset_from_dict)
 from ttcx_sim_bridge.render import Renderer, RenderOptions, SyntheticRoad
 
 
@@ -58,6 +58,15 @@ def test_bad_calibrations_and_presets_are_refused_with_the_reason():
     v = preset_from_dict({'width': 640, 'height': 360, 'length_m': 50,
                           'bands': [{'link': '1-2', 'y0_m': 0, 'lanes': 2}]})
     assert v.bands[0].lanes == 2
+    # a tuning value that would silently turn its rule off (negative, NaN) is refused by name
+    for key, bad in (('stopped_s', -1), ('var_threshold', float('nan')),
+                     ('join_gap_m', float('inf'))):
+        with pytest.raises(ValueError, match=f'preset: tuning.{key}: .*finite number >= 0'):
+            preset_from_dict({'width': 640, 'height': 360, 'length_m': 50,
+                              'tuning': {key: bad}, 'bands': [{'link': '1-2', 'y0_m': 0}]})
+    with pytest.raises(ValueError, match='tuning.split_born_m: -4.5'):
+        parse_tuning('split_born_m=-4.5')
+    assert parse_tuning('anchor_lift=-0.5') == {'anchor_lift': -0.5}  # a lift either way
 
 
 class _Unsure:

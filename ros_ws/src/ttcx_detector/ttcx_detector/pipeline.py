@@ -87,6 +87,21 @@ class Preset(View):
     tuning: Mapping = field(default_factory=dict)
 
 
+#: tuning keys that may be negative (a lift across the road can point either way)
+SIGNED_KEYS = ('anchor_lift',)
+
+
+def check_tuning_value(k: str, v):
+    """A tuning value of the right kind: finite, and not negative but for ``SIGNED_KEYS``
+    (a negative length or time, or a NaN, would silently turn a rule off); raises ValueError
+    naming the key."""
+    if TUNING_KEYS[k] in (int, float) and (not math.isfinite(v)
+                                            or (v < 0 and k not in SIGNED_KEYS)):
+        raise ValueError(f'tuning.{k}: {v!r}: expected a finite number'
+                         + ('' if k in SIGNED_KEYS else ' >= 0'))
+    return v
+
+
 def parse_tuning(text: str) -> Dict:
     """``K=V,K=V`` -> a preset's ``tuning`` mapping (``TUNING_KEYS``' keys and types; a bool
     is 1 / true / yes or 0 / false / no); raises ValueError naming the item."""
@@ -107,6 +122,7 @@ def parse_tuning(text: str) -> Dict:
                 out[k] = kind(v)
         except ValueError:
             raise ValueError(f'{item!r}: {v!r} is not a {kind.__name__}') from None
+        check_tuning_value(k, out[k])
     return out
 
 
@@ -166,6 +182,11 @@ def preset_from_dict(d: Mapping, where: str = 'preset') -> View:
             raise ValueError(f'{where}: tuning.{k}: {v!r} is not a {TUNING_KEYS[k].__name__}') \
                 from None
     tuning = {k: TUNING_KEYS[k](v) for k, v in tuning.items()}
+    try:
+        for k, v in tuning.items():
+            check_tuning_value(k, v)
+    except ValueError as e:
+        raise ValueError(f'{where}: {e}') from None
     if 'homography' in d:
         h = check_homography(d['homography'])
     else:
